@@ -1,0 +1,1 @@
+//! Contact laws as pure kernels: linear, linear parallel bond, flat joint.

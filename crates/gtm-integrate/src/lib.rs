@@ -1,0 +1,1 @@
+//! Leapfrog integration, local damping, critical time step, density scaling, wall motion and servo.
