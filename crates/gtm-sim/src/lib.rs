@@ -1,1 +1,14 @@
-//! The Simulation and its cycle: neighbour search, contact buckets, gather, integration, energy, checkpoints.
+//! `gtm-sim`: the [`Simulation`] and its cycle.
+//!
+//! Joins the neighbour search (`gtm-geom`), the contact laws (`gtm-contact`) and the law of motion
+//! (`gtm-integrate`); keeps one contact bucket per law; gathers forces in a fixed order; tracks
+//! energy; writes and restores exact checkpoints.
+
+pub mod bucket;
+pub mod energy;
+pub mod sim;
+pub mod wall;
+
+pub use energy::EnergyLedger;
+pub use sim::{Sample, SimSettings, Simulation};
+pub use wall::{Wall, WallArea};

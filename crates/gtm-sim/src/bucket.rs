@@ -1,0 +1,296 @@
+//! Per-law contact storage (structure of arrays) and the parallel force pass over it.
+//!
+//! A bucket holds the contacts of one law: their particle pairs, parameters, state and carried
+//! frames. The force pass computes every contact of the bucket in parallel from the particle state
+//! at the start of the step and writes one [`ContactOut`] per contact; nothing is accumulated into
+//! particles here (the gather does that in a fixed order).
+
+use gtm_core::contact::{
+    relative_motion, BreakEvent, ContactFrame, ContactGeometry, ContactLaw, PieceKinematics,
+};
+use gtm_core::particles::ParticleStore;
+use gtm_core::{Real, Vec3};
+use gtm_integrate::CHUNK;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Output of one contact for one step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactOut {
+    /// Force on piece 2 \[N\] (piece 1 receives the opposite).
+    pub force: Vec3,
+    /// Moment on piece 1 about its centre \[N m\]: `(x_c − x1) × (−F) − M`.
+    pub torque1: Vec3,
+    /// Moment on piece 2 about its centre \[N m\]: `(x_c − x2) × F + M`.
+    pub torque2: Vec3,
+    /// Normal component `F·n` of the force (the compressive normal force when positive) \[N\].
+    pub normal_force: Real,
+    /// Whether the contact carried load this step.
+    pub active: bool,
+}
+
+/// Sums over one bucket for one step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BucketSums {
+    /// Energy dissipated by slip \[J\].
+    pub slip: Real,
+    /// Energy dissipated by dashpots \[J\].
+    pub dashpot: Real,
+    /// Strain energy stored after the update \[J\] (only when energy is tracked).
+    pub strain: Real,
+    /// Number of active contacts.
+    pub active: usize,
+}
+
+impl BucketSums {
+    fn add(mut self, o: BucketSums) -> BucketSums {
+        self.slip += o.slip;
+        self.dashpot += o.dashpot;
+        self.strain += o.strain;
+        self.active += o.active;
+        self
+    }
+}
+
+/// A law's break event tagged with the bucket-local contact index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaggedBreak {
+    /// Index of the contact in its bucket.
+    pub contact: usize,
+    /// The contact point at the break \[m\].
+    pub point: Vec3,
+    /// The contact frame at the break.
+    pub frame: ContactFrame,
+    /// The event the law emitted.
+    pub event: BreakEvent,
+}
+
+/// Contacts of one law, as arrays.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Bucket<L: ContactLaw> {
+    /// Piece ids: `[i, j]` particles (`i < j`) for ball–ball buckets, `[particle, wall]` for walls.
+    pub pairs: Vec<[u32; 2]>,
+    /// Parameters per contact.
+    pub params: Vec<L::Params>,
+    /// State per contact.
+    pub state: Vec<L::State>,
+    /// Carried contact frames.
+    pub frame: Vec<ContactFrame>,
+    /// Caller-supplied class tag per contact (contact class of the grain texture; 0 if unused).
+    pub tag: Vec<u32>,
+}
+
+impl<L: ContactLaw> Default for Bucket<L> {
+    fn default() -> Self {
+        Bucket {
+            pairs: Vec::new(),
+            params: Vec::new(),
+            state: Vec::new(),
+            frame: Vec::new(),
+            tag: Vec::new(),
+        }
+    }
+}
+
+impl<L: ContactLaw> Bucket<L> {
+    /// Number of contacts.
+    pub fn len(&self) -> usize {
+        self.pairs.len()
+    }
+
+    /// True when the bucket holds no contact (and so costs nothing per step).
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
+    }
+
+    /// Append a contact.
+    pub fn push(
+        &mut self,
+        pair: [u32; 2],
+        params: L::Params,
+        state: L::State,
+        frame: ContactFrame,
+        tag: u32,
+    ) {
+        self.pairs.push(pair);
+        self.params.push(params);
+        self.state.push(state);
+        self.frame.push(frame);
+        self.tag.push(tag);
+    }
+
+    /// Release all memory.
+    pub fn clear(&mut self) {
+        *self = Self::default();
+    }
+}
+
+/// How the pieces of a bucket's contacts are found.
+pub(crate) trait PieceSource: Sync {
+    /// Geometry `(gap, normal, contact point)` and the kinematics of both pieces.
+    fn pieces(
+        &self,
+        pair: [u32; 2],
+    ) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real);
+}
+
+/// Ball–ball pieces from the particle store.
+pub(crate) struct Balls<'a>(pub &'a ParticleStore);
+
+impl PieceSource for Balls<'_> {
+    #[inline]
+    fn pieces(
+        &self,
+        pair: [u32; 2],
+    ) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
+        let p = self.0;
+        let (i, j) = (pair[0] as usize, pair[1] as usize);
+        let x1 = p.pos[i];
+        let x2 = p.pos[j];
+        let d = x2 - x1;
+        let dist = d.length();
+        let n = if dist > 0.0 { d / dist } else { Vec3::Z };
+        let gap = dist - p.radius[i] - p.radius[j];
+        let xc = x1 + n * (p.radius[i] + 0.5 * gap);
+        let spin = 0.5 * (p.omega[i] + p.omega[j]).dot(n);
+        (
+            gap,
+            n,
+            xc,
+            PieceKinematics {
+                x: x1,
+                v: p.vel[i],
+                w: p.omega[i],
+            },
+            PieceKinematics {
+                x: x2,
+                v: p.vel[j],
+                w: p.omega[j],
+            },
+            spin,
+        )
+    }
+}
+
+/// Ball–wall pieces: the wall surface geometry and velocity at the contact point.
+pub(crate) struct BallsAndWalls<'a> {
+    pub particles: &'a ParticleStore,
+    pub walls: &'a [crate::wall::Wall],
+}
+
+impl PieceSource for BallsAndWalls<'_> {
+    #[inline]
+    fn pieces(
+        &self,
+        pair: [u32; 2],
+    ) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
+        let p = self.particles;
+        let i = pair[0] as usize;
+        let w = &self.walls[pair[1] as usize];
+        let g = w.shape.geometry(p.pos[i], p.radius[i]);
+        let v_wall = w.surface_velocity(g.normal);
+        // A wall does not spin: the frame spins with half the ball's spin about n.
+        let spin = 0.5 * p.omega[i].dot(g.normal);
+        (
+            g.gap,
+            g.normal,
+            g.point,
+            PieceKinematics {
+                x: p.pos[i],
+                v: p.vel[i],
+                w: p.omega[i],
+            },
+            PieceKinematics {
+                x: g.point,
+                v: v_wall,
+                w: Vec3::ZERO,
+            },
+            spin,
+        )
+    }
+}
+
+/// The force pass over one bucket. `ALWAYS`: run the law even when the pieces are apart (bonded
+/// laws); otherwise a contact with positive gap is reset and skipped (frictional contacts).
+/// Returns the sums; break events are appended to `breaks` in contact order.
+pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
+    b: &mut Bucket<L>,
+    src: &S,
+    dt: Real,
+    track_energy: bool,
+    out: &mut [ContactOut],
+    breaks: &mut Vec<TaggedBreak>,
+) -> BucketSums {
+    debug_assert_eq!(out.len(), b.len());
+    let results: Vec<(BucketSums, Vec<TaggedBreak>)> = b
+        .state
+        .par_chunks_mut(CHUNK)
+        .zip(b.frame.par_chunks_mut(CHUNK))
+        .zip(out.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, ((state, frame), out))| {
+            let base = c * CHUNK;
+            let mut sums = BucketSums::default();
+            let mut tagged = Vec::new();
+            let mut events: Vec<BreakEvent> = Vec::new();
+            for k in 0..state.len() {
+                let idx = base + k;
+                let pair = b.pairs[idx];
+                let (gap, n, xc, p1, p2, spin) = src.pieces(pair);
+                let params = &b.params[idx];
+                if !ALWAYS && gap > 0.0 {
+                    // Apart: a frictional contact carries nothing and forgets its history.
+                    state[k] = L::State::default();
+                    out[k] = ContactOut::default();
+                    continue;
+                }
+                let fr = &mut frame[k];
+                if !ALWAYS && !L::is_bonded(params, &state[k]) && fr.n.dot(n) < 0.5 {
+                    // Fresh frame for a (re)activated frictional contact.
+                    *fr = ContactFrame::from_normal(n);
+                } else {
+                    fr.update(n, spin * dt);
+                }
+                let g = ContactGeometry {
+                    gap,
+                    point: xc,
+                    frame: *fr,
+                };
+                let kin = relative_motion(fr, xc, &p1, &p2, dt);
+                let lo = L::force(params, &g, &kin, dt, &mut state[k], &mut events);
+                for ev in events.drain(..) {
+                    tagged.push(TaggedBreak {
+                        contact: idx,
+                        point: xc,
+                        frame: *fr,
+                        event: ev,
+                    });
+                }
+                let f = lo.force;
+                out[k] = ContactOut {
+                    force: f,
+                    torque1: (xc - p1.x).cross(-f) - lo.moment,
+                    torque2: (xc - p2.x).cross(f) + lo.moment,
+                    normal_force: f.dot(n),
+                    active: lo.active,
+                };
+                sums.slip += lo.slip_work;
+                sums.dashpot += lo.dashpot_work;
+                if lo.active {
+                    sums.active += 1;
+                }
+                if track_energy {
+                    sums.strain += L::strain_energy(params, &state[k]);
+                }
+            }
+            (sums, tagged)
+        })
+        .collect();
+    let mut total = BucketSums::default();
+    for (s, t) in results {
+        total = total.add(s);
+        breaks.extend(t);
+    }
+    total
+}

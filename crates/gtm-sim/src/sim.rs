@@ -1,0 +1,830 @@
+//! The [`Simulation`] and its cycle (architecture.md §2).
+//!
+//! Each step: neighbour list (rebuilt only when a particle or a wall moved more than half the skin)
+//! → every contact of every law bucket computed in parallel from the state at the start of the
+//! step → per-particle gather in a fixed order (CSR, no atomics) → wall forces and servo → leapfrog
+//! → observers. The result is bit-identical for any thread count.
+
+use crate::bucket::{force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ContactOut, TaggedBreak};
+use crate::energy::EnergyLedger;
+use crate::wall::{update_areas, Wall};
+use gtm_contact::{Linear, LinearParams};
+use gtm_core::contact::{ContactLaw, TimestepStiffness};
+use gtm_core::error::{require_non_negative, require_positive, require_range};
+use gtm_core::material::{ContactMaterial, Material};
+use gtm_core::particles::{Motion, ParticleStore};
+use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
+use gtm_geom::walls::{wall_candidates, WallShape};
+use gtm_integrate::wall::{servo_speed, WallMotion};
+use gtm_integrate::{critical_timestep, density_scaling, leapfrog, MotionSettings, CHUNK};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Run settings of a simulation. SI units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSettings {
+    /// Safety factor f on the critical time step (`Δt = f Δt_crit`), 0 < f ≤ 1.
+    pub timestep_factor: Real,
+    /// Fixed time step \[s\] instead of `f Δt_crit` (checked against the stable limit).
+    pub fixed_timestep_s: Option<Real>,
+    /// Run even when the time step exceeds the stable estimate (for stability studies).
+    pub allow_above_stable_limit: bool,
+    /// Local damping coefficient α, 0 ≤ α < 1.
+    pub local_damping: Real,
+    /// Gravitational acceleration \[m/s²\].
+    pub gravity_m_s2: Vec3,
+    /// Verlet skin of the neighbour list \[m\]; `None`: 10 % of the mean radius.
+    pub skin_m: Option<Real>,
+    /// Broad phase of the neighbour search.
+    pub broad_phase: BroadPhaseKind,
+    /// Track the energy terms (a few extra flops per particle and contact).
+    pub track_energy: bool,
+    /// Density scaling (quasi-static packing only: time loses its meaning).
+    pub density_scaling: bool,
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        SimSettings {
+            timestep_factor: 0.5,
+            fixed_timestep_s: None,
+            allow_above_stable_limit: false,
+            local_damping: 0.0,
+            gravity_m_s2: Vec3::ZERO,
+            skin_m: None,
+            broad_phase: BroadPhaseKind::default(),
+            track_energy: false,
+            density_scaling: false,
+        }
+    }
+}
+
+impl SimSettings {
+    /// Check the settings; errors name `{prefix}.field`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        require_positive(&format!("{prefix}.timestep_factor"), self.timestep_factor)?;
+        if self.timestep_factor > 1.0 && !self.allow_above_stable_limit {
+            return Err(GtmError::invalid(
+                format!("{prefix}.timestep_factor"),
+                self.timestep_factor,
+                "must be <= 1: above 1 the time step exceeds the stable limit (set allow_above_stable_limit: true to run anyway)",
+            ));
+        }
+        if let Some(dt) = self.fixed_timestep_s {
+            require_positive(&format!("{prefix}.fixed_timestep_s"), dt)?;
+        }
+        require_range(&format!("{prefix}.local_damping"), self.local_damping, 0.0, 0.99)?;
+        for (c, v) in ["x", "y", "z"].iter().zip(self.gravity_m_s2.to_array()) {
+            gtm_core::error::require_finite(&format!("{prefix}.gravity_m_s2.{c}"), v)?;
+        }
+        if let Some(s) = self.skin_m {
+            require_positive(&format!("{prefix}.skin_m"), s)?;
+        }
+        Ok(())
+    }
+}
+
+/// A per-step sample of the state, for `history.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sample {
+    /// Simulated time \[s\].
+    pub time: Real,
+    /// Step count.
+    pub step: u64,
+    /// Time step \[s\].
+    pub dt: Real,
+    /// Kinetic energy \[J\].
+    pub kinetic_energy: Real,
+    /// Active contacts (ball–ball and ball–wall).
+    pub contacts: usize,
+    /// Mean unbalanced force over mean contact force.
+    pub unbalanced_force_ratio: Real,
+    /// Per wall: (name, force \[N\], position coordinate \[m\], stress \[Pa\]).
+    pub walls: Vec<(String, Vec3, Real, Real)>,
+}
+
+/// Shared scratch space rebuilt from the persistent state (not checkpointed).
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    out: Vec<ContactOut>,
+    csr_offsets: Vec<u32>,
+    csr_entries: Vec<u32>,
+    inv_mass: Vec<Real>,
+    inv_inertia: Vec<Real>,
+    breaks: Vec<TaggedBreak>,
+    wall_cands: Vec<u32>,
+    valid: bool,
+}
+
+/// A DEM simulation: particles, walls, contacts per law, and the cycle.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Simulation {
+    /// The particles.
+    pub particles: ParticleStore,
+    /// Particle materials (indexed by `particles.material`).
+    pub materials: Vec<Material>,
+    /// Walls.
+    pub walls: Vec<Wall>,
+    /// Run settings.
+    pub settings: SimSettings,
+    /// Simulated time \[s\].
+    pub time: Real,
+    /// Steps taken.
+    pub step: u64,
+    /// Current time step \[s\].
+    pub dt: Real,
+    /// Critical time step estimate at the last rebuild \[s\].
+    pub dt_critical: Real,
+    /// Energy totals.
+    pub energy: EnergyLedger,
+    skin: Real,
+    /// Frictional ball–ball contacts (the Verlet candidates that are not bonded).
+    linear: Bucket<Linear>,
+    /// Frictional ball–wall contacts, pairs `[particle, wall]`, sorted by `(wall, particle)`.
+    wall_linear: Bucket<Linear>,
+    /// Sorted keys of bonded pairs (excluded from the frictional bucket).
+    bonded_keys: Vec<[u32; 2]>,
+    /// Positions at the last neighbour build.
+    ref_pos: Vec<Vec3>,
+    /// Wall position coordinates at the last neighbour build.
+    ref_walls: Vec<WallShape>,
+    /// Number of neighbour-list builds.
+    pub rebuilds: u64,
+    #[serde(skip, default = "default_nl")]
+    nl: NeighbourList,
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+fn default_nl() -> NeighbourList {
+    NeighbourList::new(BroadPhaseKind::default(), 1.0)
+}
+
+impl Simulation {
+    /// A simulation of `particles` with `materials` and `walls`. Validates every input.
+    pub fn new(
+        particles: ParticleStore,
+        materials: Vec<Material>,
+        walls: Vec<Wall>,
+        settings: SimSettings,
+    ) -> Result<Self> {
+        settings.validate("run")?;
+        particles.validate()?;
+        for (k, m) in materials.iter().enumerate() {
+            m.validate(&format!("materials[{k}]"))?;
+        }
+        for (i, &m) in particles.material.iter().enumerate() {
+            if m as usize >= materials.len() {
+                return Err(GtmError::invalid(
+                    format!("particles[{i}].material"),
+                    m,
+                    format!("there are only {} materials", materials.len()),
+                ));
+            }
+        }
+        let mut walls = walls;
+        for (k, w) in walls.iter_mut().enumerate() {
+            w.shape = w.shape.validated(&format!("walls[{k}]"))?;
+            w.motion.validate(&format!("walls[{k}].motion"))?;
+            require_positive(
+                &format!("walls[{k}].effective_modulus_pa"),
+                w.material.effective_modulus,
+            )?;
+            require_positive(
+                &format!("walls[{k}].stiffness_ratio"),
+                w.material.stiffness_ratio,
+            )?;
+            require_non_negative(&format!("walls[{k}].friction"), w.material.friction)?;
+        }
+        let mean_r = if particles.is_empty() {
+            1.0
+        } else {
+            particles.radius.iter().sum::<Real>() / particles.len() as Real
+        };
+        let skin = settings.skin_m.unwrap_or(0.1 * mean_r);
+        let nl = NeighbourList::new(settings.broad_phase, skin);
+        let mut sim = Simulation {
+            particles,
+            materials,
+            walls,
+            settings,
+            time: 0.0,
+            step: 0,
+            dt: 0.0,
+            dt_critical: 0.0,
+            energy: EnergyLedger::default(),
+            skin,
+            linear: Bucket::default(),
+            wall_linear: Bucket::default(),
+            bonded_keys: Vec::new(),
+            ref_pos: Vec::new(),
+            ref_walls: Vec::new(),
+            rebuilds: 0,
+            nl,
+            scratch: Scratch::default(),
+        };
+        update_areas(&mut sim.walls);
+        sim.rebuild_contacts()?;
+        Ok(sim)
+    }
+
+    /// The Verlet skin \[m\].
+    pub fn skin(&self) -> Real {
+        self.skin
+    }
+
+    /// The frictional ball–ball contact bucket.
+    pub fn linear_contacts(&self) -> &Bucket<Linear> {
+        &self.linear
+    }
+
+    /// The ball–wall contact bucket.
+    pub fn wall_contacts(&self) -> &Bucket<Linear> {
+        &self.wall_linear
+    }
+
+    /// Per-contact outputs of the last step: frictional, then wall contacts.
+    pub fn contact_outputs(&self) -> &[ContactOut] {
+        &self.scratch.out
+    }
+
+    /// Whether the neighbour list must be rebuilt: some particle moved more than half the skin,
+    /// or some wall moved (or changed radius) by more than half the skin, since the last build.
+    pub fn needs_rebuild(&self) -> bool {
+        if !self.scratch.valid || self.ref_pos.len() != self.particles.len() {
+            return true;
+        }
+        let h2 = 0.25 * self.skin * self.skin;
+        let moved = self
+            .particles
+            .pos
+            .par_iter()
+            .zip(self.ref_pos.par_iter())
+            .any(|(a, b)| (*a - *b).length_squared() > h2);
+        if moved {
+            return true;
+        }
+        self.walls
+            .iter()
+            .zip(self.ref_walls.iter())
+            .any(|(w, r)| wall_moved(&w.shape, r) > 0.5 * self.skin)
+    }
+
+    /// Mark everything derived from the geometry (neighbour list, contact parameters, time step)
+    /// stale: call after changing radii, removing particles or moving walls by hand.
+    pub fn invalidate(&mut self) {
+        self.scratch.valid = false;
+    }
+
+    /// Rebuild the neighbour list, the contact buckets (state carried by a sorted merge on the pair
+    /// key), the gather index, the time step and the inertial masses.
+    pub fn rebuild_contacts(&mut self) -> Result<()> {
+        let n = self.particles.len();
+        self.ref_pos.clone_from(&self.particles.pos);
+        self.ref_walls = self.walls.iter().map(|w| w.shape).collect();
+        self.nl.rebuild(&self.ref_pos, &self.particles.radius);
+        self.rebuilds += 1;
+        // Frictional ball–ball contacts: candidates minus bonded pairs, merged with the old bucket.
+        let old = std::mem::take(&mut self.linear);
+        let mut new: Bucket<Linear> = Bucket::default();
+        {
+            let cands = self.nl.candidates();
+            new.pairs.reserve(cands.len());
+            let (mut o, mut b) = (0usize, 0usize);
+            for &pair in cands {
+                while b < self.bonded_keys.len() && self.bonded_keys[b] < pair {
+                    b += 1;
+                }
+                if b < self.bonded_keys.len() && self.bonded_keys[b] == pair {
+                    continue;
+                }
+                while o < old.pairs.len() && old.pairs[o] < pair {
+                    o += 1;
+                }
+                let (state, frame) = if o < old.pairs.len() && old.pairs[o] == pair {
+                    (old.state[o], old.frame[o])
+                } else {
+                    Default::default()
+                };
+                let params = self.ball_ball_params(pair[0] as usize, pair[1] as usize);
+                new.push(pair, params, state, frame, 0);
+            }
+        }
+        self.linear = new;
+        // Ball–wall contacts, keyed (wall, particle).
+        let old = std::mem::take(&mut self.wall_linear);
+        let mut new: Bucket<Linear> = Bucket::default();
+        let mut o = 0usize;
+        let mut cands = std::mem::take(&mut self.scratch.wall_cands);
+        for (w, wall) in self.walls.iter().enumerate() {
+            wall_candidates(
+                &wall.shape,
+                &self.particles.pos,
+                &self.particles.radius,
+                self.skin,
+                &mut cands,
+            );
+            for &i in cands.iter() {
+                let key = (w as u32, i);
+                while o < old.pairs.len() && (old.pairs[o][1], old.pairs[o][0]) < key {
+                    o += 1;
+                }
+                let (state, frame) =
+                    if o < old.pairs.len() && (old.pairs[o][1], old.pairs[o][0]) == key {
+                        (old.state[o], old.frame[o])
+                    } else {
+                        Default::default()
+                    };
+                let i = i as usize;
+                let params = LinearParams::ball_wall(
+                    &wall.material,
+                    self.particles.radius[i],
+                    self.particles.mass[i],
+                );
+                new.push([i as u32, w as u32], params, state, frame, 0);
+            }
+        }
+        self.scratch.wall_cands = cands;
+        self.wall_linear = new;
+        self.build_gather_index();
+        self.update_timestep()?;
+        self.scratch.valid = true;
+        let _ = n;
+        Ok(())
+    }
+
+    fn ball_ball_params(&self, i: usize, j: usize) -> LinearParams {
+        let p = &self.particles;
+        let mi = &self.materials[p.material[i] as usize];
+        let mj = &self.materials[p.material[j] as usize];
+        let cm = if p.material[i] == p.material[j] {
+            ContactMaterial::of(mi)
+        } else {
+            ContactMaterial::mix(mi, mj)
+        };
+        LinearParams::ball_ball(&cm, p.radius[i], p.radius[j], p.mass[i], p.mass[j])
+    }
+
+    /// Build the CSR gather index: for each particle, the global output indices of its contacts
+    /// in ascending order, the low bit telling whether it is piece 2.
+    fn build_gather_index(&mut self) {
+        let n = self.particles.len();
+        let nl = self.linear.len();
+        let nw = self.wall_linear.len();
+        let total = nl + nw;
+        let s = &mut self.scratch;
+        s.out.clear();
+        s.out.resize(total, ContactOut::default());
+        s.csr_offsets.clear();
+        s.csr_offsets.resize(n + 1, 0);
+        for p in &self.linear.pairs {
+            s.csr_offsets[p[0] as usize + 1] += 1;
+            s.csr_offsets[p[1] as usize + 1] += 1;
+        }
+        for p in &self.wall_linear.pairs {
+            s.csr_offsets[p[0] as usize + 1] += 1;
+        }
+        for i in 0..n {
+            s.csr_offsets[i + 1] += s.csr_offsets[i];
+        }
+        s.csr_entries.clear();
+        s.csr_entries.resize(s.csr_offsets[n] as usize, 0);
+        let mut fill: Vec<u32> = s.csr_offsets[..n].to_vec();
+        let mut put = |particle: u32, entry: u32| {
+            let f = &mut fill[particle as usize];
+            s.csr_entries[*f as usize] = entry;
+            *f += 1;
+        };
+        for (c, p) in self.linear.pairs.iter().enumerate() {
+            put(p[0], (c as u32) << 1);
+            put(p[1], ((c as u32) << 1) | 1);
+        }
+        for (c, p) in self.wall_linear.pairs.iter().enumerate() {
+            put(p[0], ((nl + c) as u32) << 1);
+        }
+    }
+
+    /// Per-particle translational and rotational stiffness sums over all contacts (candidates
+    /// included) for the critical time step.
+    fn stiffness_sums(&self) -> (Vec<Real>, Vec<Real>) {
+        let n = self.particles.len();
+        let r = &self.particles.radius;
+        let mut kt = vec![0.0; n];
+        let mut kr = vec![0.0; n];
+        let mut add = |i: usize, k: TimestepStiffness| {
+            kt[i] += k.kn.max(k.ks);
+            kr[i] += k.k_twist.max(k.k_bend) + k.ks * r[i] * r[i];
+        };
+        for (c, p) in self.linear.pairs.iter().enumerate() {
+            let k = Linear::stiffness(&self.linear.params[c], &self.linear.state[c]);
+            add(p[0] as usize, k);
+            add(p[1] as usize, k);
+        }
+        for (c, p) in self.wall_linear.pairs.iter().enumerate() {
+            let k = Linear::stiffness(&self.wall_linear.params[c], &self.wall_linear.state[c]);
+            add(p[0] as usize, k);
+        }
+        // A particle without any candidate contact: assume one contact with an equal twin, so
+        // that the step stays sensible while contacts form.
+        for i in 0..n {
+            if kt[i] == 0.0 {
+                let m = &self.materials[self.particles.material[i] as usize];
+                let kn = std::f64::consts::PI * r[i] * m.effective_modulus_pa / 2.0;
+                let ks = kn / m.stiffness_ratio;
+                kt[i] = kn.max(ks);
+                kr[i] = ks * r[i] * r[i];
+            }
+        }
+        (kt, kr)
+    }
+
+    /// Recompute the critical time step and the time step; check a fixed step against the limit.
+    fn update_timestep(&mut self) -> Result<()> {
+        let n = self.particles.len();
+        if n == 0 {
+            self.dt = self.settings.fixed_timestep_s.unwrap_or(1.0);
+            self.dt_critical = self.dt;
+            return Ok(());
+        }
+        let (kt, kr) = self.stiffness_sums();
+        let p = &self.particles;
+        let f = self.settings.timestep_factor;
+        if self.settings.density_scaling {
+            let dt = match self.settings.fixed_timestep_s {
+                Some(dt) => dt,
+                None => {
+                    // The mean of the per-particle limits with true masses.
+                    let mut sum = 0.0;
+                    for i in 0..n {
+                        let (d, _) = critical_timestep(
+                            &p.mass[i..=i],
+                            &p.inertia[i..=i],
+                            &kt[i..=i],
+                            &kr[i..=i],
+                        )
+                        .unwrap_or((1.0, i));
+                        sum += d;
+                    }
+                    f * sum / n as Real
+                }
+            };
+            let (im, ii) = density_scaling(p, &kt, &kr, dt, f);
+            self.scratch.inv_mass = im;
+            self.scratch.inv_inertia = ii;
+            self.dt = dt;
+            self.dt_critical = dt / f;
+            return Ok(());
+        }
+        let (dtc, _) = critical_timestep(&p.mass, &p.inertia, &kt, &kr).unwrap_or((1.0, 0));
+        self.dt_critical = dtc;
+        self.dt = match self.settings.fixed_timestep_s {
+            Some(dt) => {
+                if dt > dtc && !self.settings.allow_above_stable_limit {
+                    return Err(GtmError::TimestepTooLarge {
+                        dt,
+                        dt_crit: dtc,
+                        factor: dt / dtc,
+                    });
+                }
+                dt
+            }
+            None => f * dtc,
+        };
+        self.scratch.inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
+        self.scratch.inv_inertia = p.inertia.iter().map(|m| 1.0 / m).collect();
+        Ok(())
+    }
+
+    /// Restore the derived data after deserialising a checkpoint: the neighbour list is rebuilt from
+    /// the positions of its last build, so the run continues bit for bit.
+    fn restore_derived(&mut self) -> Result<()> {
+        self.nl = NeighbourList::new(self.settings.broad_phase, self.skin);
+        self.nl.rebuild(&self.ref_pos, &self.particles.radius);
+        self.build_gather_index();
+        let dt = self.dt;
+        let dtc = self.dt_critical;
+        self.update_timestep()?;
+        self.dt = dt;
+        self.dt_critical = dtc;
+        self.scratch.valid = true;
+        Ok(())
+    }
+
+    /// Serialise the whole state (binary, exact).
+    pub fn checkpoint(&self) -> Result<Vec<u8>> {
+        bincode::serialize(self).map_err(|e| GtmError::Io {
+            path: "checkpoint".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Restore a simulation from [`Simulation::checkpoint`] bytes.
+    pub fn from_checkpoint(bytes: &[u8]) -> Result<Self> {
+        let mut sim: Simulation = bincode::deserialize(bytes).map_err(|e| GtmError::Parse {
+            file: "checkpoint".into(),
+            line: 0,
+            message: format!("not a gtm checkpoint of this version: {e}"),
+        })?;
+        sim.particles.validate()?;
+        sim.restore_derived()?;
+        Ok(sim)
+    }
+
+    /// Advance `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// One cycle.
+    pub fn step(&mut self) -> Result<()> {
+        if self.needs_rebuild() {
+            self.rebuild_contacts()?;
+        }
+        let dt = self.dt;
+        let track = self.settings.track_energy;
+        // Force pass, bucket by bucket, each in parallel.
+        let nl = self.linear.len();
+        let s = &mut self.scratch;
+        s.breaks.clear();
+        let (out_lin, out_wall) = s.out.split_at_mut(nl);
+        let mut sums = force_pass::<Linear, _, false>(
+            &mut self.linear,
+            &Balls(&self.particles),
+            dt,
+            track,
+            out_lin,
+            &mut s.breaks,
+        );
+        let ws = force_pass::<Linear, _, false>(
+            &mut self.wall_linear,
+            &BallsAndWalls {
+                particles: &self.particles,
+                walls: &self.walls,
+            },
+            dt,
+            track,
+            out_wall,
+            &mut s.breaks,
+        );
+        sums = add_sums(sums, ws);
+        // Gather per particle in a fixed order.
+        gather(
+            &s.csr_offsets,
+            &s.csr_entries,
+            &s.out,
+            &mut self.particles.force,
+            &mut self.particles.torque,
+        );
+        // Walls: forces, stresses, servo.
+        self.measure_walls();
+        let old_wall_v: Vec<(Vec3, Real)> = if track {
+            self.walls
+                .iter()
+                .map(|w| (w.velocity, w.radial_velocity))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.servo(dt);
+        // Law of motion.
+        let ms = MotionSettings {
+            dt,
+            local_damping: self.settings.local_damping,
+            gravity: self.settings.gravity_m_s2,
+            track_energy: track,
+        };
+        let e = leapfrog(
+            &mut self.particles,
+            &self.scratch.inv_mass,
+            &self.scratch.inv_inertia,
+            &ms,
+            self.step,
+        )?;
+        // Energy.
+        if track {
+            let mut wall_work = 0.0;
+            let mut wall_corr = 0.0;
+            for (w, (v0, r0)) in self.walls.iter_mut().zip(old_wall_v) {
+                let vbar = 0.5 * (v0 + w.velocity);
+                let rbar = 0.5 * (r0 + w.radial_velocity);
+                let pw = w.force.dot(vbar) + radial_power(w, rbar);
+                let ww = -dt * pw;
+                w.work += ww;
+                wall_work += ww;
+                wall_corr +=
+                    0.5 * dt * (w.force.dot(w.velocity) + radial_power(w, w.radial_velocity));
+            }
+            let led = &mut self.energy;
+            led.kinetic = e.kinetic;
+            led.strain = sums.strain;
+            led.correction = e.correction + wall_corr;
+            if led.reference.is_none() {
+                led.reference = Some(led.mechanical());
+            } else {
+                led.slip += sums.slip;
+                led.dashpot += sums.dashpot;
+                led.damping += e.damping;
+                led.gravity_work += e.gravity_work;
+                led.prescribed_work += e.prescribed_work;
+                led.wall_work += wall_work;
+            }
+        }
+        for w in self.walls.iter_mut() {
+            w.advance(dt);
+        }
+        update_areas(&mut self.walls);
+        self.time += dt;
+        self.step += 1;
+        Ok(())
+    }
+
+    fn measure_walls(&mut self) {
+        for w in self.walls.iter_mut() {
+            w.force = Vec3::ZERO;
+            w.normal_force = 0.0;
+            w.contacts = 0;
+            w.kn_sum = 0.0;
+        }
+        let nl = self.linear.len();
+        for (c, p) in self.wall_linear.pairs.iter().enumerate() {
+            let o = &self.scratch.out[nl + c];
+            if o.active {
+                let w = &mut self.walls[p[1] as usize];
+                w.force += o.force;
+                w.normal_force += o.normal_force;
+                w.contacts += 1;
+                w.kn_sum += self.wall_linear.params[c].kn;
+            }
+        }
+    }
+
+    fn servo(&mut self, dt: Real) {
+        for w in self.walls.iter_mut() {
+            if let WallMotion::Servo {
+                target_stress_pa,
+                relaxation,
+                max_speed_m_s,
+            } = w.motion
+            {
+                let v = servo_speed(
+                    w.stress(),
+                    target_stress_pa,
+                    w.current_area,
+                    w.kn_sum,
+                    dt,
+                    relaxation,
+                    max_speed_m_s,
+                );
+                match w.shape {
+                    WallShape::Plane { normal, .. } => w.velocity = normal * v,
+                    WallShape::CylinderInside { .. } => w.radial_velocity = -v,
+                }
+            }
+        }
+    }
+
+    /// Number of active contacts at the last step (ball–ball, ball–wall).
+    pub fn active_contacts(&self) -> (usize, usize) {
+        let nl = self.linear.len();
+        let out = &self.scratch.out;
+        let a = out[..nl].iter().filter(|o| o.active).count();
+        let b = out[nl..].iter().filter(|o| o.active).count();
+        (a, b)
+    }
+
+    /// Mean unbalanced force of the free particles over the mean force of the active contacts.
+    /// (0 when there are no contacts.)
+    pub fn unbalanced_force_ratio(&self) -> Real {
+        let p = &self.particles;
+        let g = self.settings.gravity_m_s2;
+        let mut fu = 0.0;
+        let mut nf = 0usize;
+        for i in 0..p.len() {
+            if p.motion[i] == Motion::Free {
+                fu += (p.force[i] + g * p.mass[i]).length();
+                nf += 1;
+            }
+        }
+        let mut fc = 0.0;
+        let mut nc = 0usize;
+        for o in &self.scratch.out {
+            if o.active {
+                fc += o.force.length();
+                nc += 1;
+            }
+        }
+        if nc == 0 || nf == 0 || fc == 0.0 {
+            return 0.0;
+        }
+        (fu / nf as Real) / (fc / nc as Real)
+    }
+
+    /// A history sample of the current state.
+    pub fn sample(&self) -> Sample {
+        let (a, b) = self.active_contacts();
+        Sample {
+            time: self.time,
+            step: self.step,
+            dt: self.dt,
+            kinetic_energy: gtm_integrate::kinetic_energy(&self.particles),
+            contacts: a + b,
+            unbalanced_force_ratio: self.unbalanced_force_ratio(),
+            walls: self
+                .walls
+                .iter()
+                .map(|w| (w.name.clone(), w.force, w.position_coordinate(), w.stress()))
+                .collect(),
+        }
+    }
+
+    /// Number of contacts (active or not) of each particle at the last step.
+    pub fn contact_counts(&self) -> Vec<u32> {
+        let s = &self.scratch;
+        (0..self.particles.len())
+            .map(|i| {
+                s.csr_entries[s.csr_offsets[i] as usize..s.csr_offsets[i + 1] as usize]
+                    .iter()
+                    .filter(|&&e| s.out[(e >> 1) as usize].active)
+                    .count() as u32
+            })
+            .collect()
+    }
+}
+
+fn radial_power(w: &Wall, rate: Real) -> Real {
+    match w.shape {
+        WallShape::CylinderInside { .. } => rate * w.normal_force,
+        WallShape::Plane { .. } => 0.0,
+    }
+}
+
+fn add_sums(a: BucketSums, b: BucketSums) -> BucketSums {
+    BucketSums {
+        slip: a.slip + b.slip,
+        dashpot: a.dashpot + b.dashpot,
+        strain: a.strain + b.strain,
+        active: a.active + b.active,
+    }
+}
+
+/// Largest distance a wall surface moved between two shapes of the same wall \[m\].
+fn wall_moved(a: &WallShape, b: &WallShape) -> Real {
+    match (a, b) {
+        (WallShape::Plane { point: p1, .. }, WallShape::Plane { point: p2, .. }) => {
+            (*p1 - *p2).length()
+        }
+        (
+            WallShape::CylinderInside {
+                base: b1,
+                radius: r1,
+                ..
+            },
+            WallShape::CylinderInside {
+                base: b2,
+                radius: r2,
+                ..
+            },
+        ) => (*b1 - *b2).length() + (r1 - r2).abs(),
+        _ => Real::INFINITY,
+    }
+}
+
+/// Per-particle gather: `F_i = Σ ±F_c`, `T_i = Σ T_c,side` over the particle's contacts in
+/// ascending contact order. Race-free and independent of the thread count.
+fn gather(
+    offsets: &[u32],
+    entries: &[u32],
+    out: &[ContactOut],
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+) {
+    force
+        .par_chunks_mut(CHUNK)
+        .zip(torque.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(c, (f, t))| {
+            let base = c * CHUNK;
+            for k in 0..f.len() {
+                let i = base + k;
+                let mut fs = Vec3::ZERO;
+                let mut ts = Vec3::ZERO;
+                for &e in &entries[offsets[i] as usize..offsets[i + 1] as usize] {
+                    let o = &out[(e >> 1) as usize];
+                    if e & 1 == 1 {
+                        fs += o.force;
+                        ts += o.torque2;
+                    } else {
+                        fs -= o.force;
+                        ts += o.torque1;
+                    }
+                }
+                f[k] = fs;
+                t[k] = ts;
+            }
+        });
+}
