@@ -66,8 +66,7 @@ fn settled_packing(friction: f64, damping: f64, wall_speed: f64, kick: f64) -> S
         ..Default::default()
     };
     let mat = common::material(1e9, 1.5, friction);
-    let mut sim =
-        Simulation::new(p, vec![mat], box_walls(l, friction, 0.0), settings).unwrap();
+    let mut sim = Simulation::new(p, vec![mat], box_walls(l, friction, 0.0), settings).unwrap();
     for _ in 0..40 {
         sim.run(1000).unwrap();
         if sim.unbalanced_force_ratio() < 1e-4 {

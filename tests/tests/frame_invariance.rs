@@ -12,14 +12,21 @@ fn sheared_pair(friction: f64) -> Simulation {
     let r = 1e-3;
     let mut p = ParticleStore::new();
     // Overlap 20 µm along x (the polygonal rigid rotation below opens the pair by ~2.4 µm).
-    p.push(Vec3::new(-(r - 1e-5), 0.0, 0.0), r, 2650.0, 0).unwrap();
+    p.push(Vec3::new(-(r - 1e-5), 0.0, 0.0), r, 2650.0, 0)
+        .unwrap();
     p.push(Vec3::new(r - 1e-5, 0.0, 0.0), r, 2650.0, 0).unwrap();
     p.motion = vec![Motion::Prescribed; 2];
     let settings = SimSettings {
         fixed_timestep_s: Some(1e-8),
         ..Default::default()
     };
-    Simulation::new(p, vec![common::material(1e9, 2.0, friction)], vec![], settings).unwrap()
+    Simulation::new(
+        p,
+        vec![common::material(1e9, 2.0, friction)],
+        vec![],
+        settings,
+    )
+    .unwrap()
 }
 
 fn shear_force(sim: &Simulation) -> Vec3 {
@@ -58,7 +65,10 @@ fn shear_force_turns_with_a_rigidly_rotated_pair() {
     let mut sim = sheared_pair(10.0);
     let fs0 = build_shear(&mut sim);
     assert!(fs0.length() > 0.0);
-    assert!(fs0.y < 0.0, "restoring: piece 2 moved +y, force on it is −y");
+    assert!(
+        fs0.y < 0.0,
+        "restoring: piece 2 moved +y, force on it is −y"
+    );
     let d0 = sim.particles.pos[1] - sim.particles.pos[0];
     let phi0 = d0.y.atan2(d0.x);
     // Turn 90° about z over 1000 steps.

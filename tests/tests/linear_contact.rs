@@ -15,7 +15,8 @@ fn head_on_collision_duration_and_rebound() {
     let r = 1e-3;
     let mat = common::material(1e9, 1.0, 0.0);
     let mut p = ParticleStore::new();
-    p.push(Vec3::new(-(r + 5e-8), 0.0, 0.0), r, 2650.0, 0).unwrap();
+    p.push(Vec3::new(-(r + 5e-8), 0.0, 0.0), r, 2650.0, 0)
+        .unwrap();
     p.push(Vec3::new(r + 5e-8, 0.0, 0.0), r, 2650.0, 0).unwrap();
     let v0 = 0.05;
     p.vel[0] = Vec3::new(v0, 0.0, 0.0);

@@ -5,7 +5,9 @@
 //! step → per-particle gather in a fixed order (CSR, no atomics) → wall forces and servo → leapfrog
 //! → observers. The result is bit-identical for any thread count.
 
-use crate::bucket::{force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ContactOut, TaggedBreak};
+use crate::bucket::{
+    force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ContactOut, TaggedBreak,
+};
 use crate::energy::EnergyLedger;
 use crate::wall::{update_areas, Wall};
 use gtm_contact::{Linear, LinearParams};
@@ -75,7 +77,12 @@ impl SimSettings {
         if let Some(dt) = self.fixed_timestep_s {
             require_positive(&format!("{prefix}.fixed_timestep_s"), dt)?;
         }
-        require_range(&format!("{prefix}.local_damping"), self.local_damping, 0.0, 0.99)?;
+        require_range(
+            &format!("{prefix}.local_damping"),
+            self.local_damping,
+            0.0,
+            0.99,
+        )?;
         for (c, v) in ["x", "y", "z"].iter().zip(self.gravity_m_s2.to_array()) {
             gtm_core::error::require_finite(&format!("{prefix}.gravity_m_s2.{c}"), v)?;
         }

@@ -58,3 +58,26 @@ pub fn cloud(n: usize, l: Real, rmin: Real, rmax: Real, seed: u64) -> ParticleSt
     }
     p
 }
+
+/// A jittered cubic lattice of `n³` spheres with radii in [0.85, 1] `r`, spacing `1.9 r`, so that
+/// neighbours overlap a little; fast for large `n` (no pair search). Deterministic from `seed`.
+pub fn lattice(n: usize, r: Real, seed: u64) -> ParticleStore {
+    let mut rng = rng_from_seed(seed);
+    let s = 1.9 * r;
+    let mut p = ParticleStore::new();
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let jit = Vec3::new(
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                ) * r;
+                let x = Vec3::new(i as Real, j as Real, k as Real) * s + Vec3::splat(r) + jit;
+                let ri = rng.random_range(0.85..=1.0) * r;
+                p.push(x, ri, 2650.0, 0).unwrap();
+            }
+        }
+    }
+    p
+}
