@@ -1,11 +1,27 @@
 //! `gtm-contact`: contact laws as pure kernels, each with its own parameter and state types.
 //!
 //! * [`linear::Linear`]: the linear contact of physics.md §1 (Cundall & Strack with optional dashpots).
+//! * [`parallel_bond::ParallelBond`]: the linear parallel bond (LPBM) of physics.md §2, a linear
+//!   contact in parallel with a finite-size elastic bond that breaks in tension or shear.
+//! * [`flat_joint::FlatJoint`]: the flat joint (FJM) of physics.md §3, an `N_r × N_α`-element
+//!   interface whose elements break independently and which stays frictional when broken.
+//! * [`conformance`]: a harness, usable from any crate's tests, that checks a law for frame
+//!   invariance, objectivity under rigid rotation and piece-swap (action–reaction) symmetry.
 //!
 //! A law implements [`gtm_core::contact::ContactLaw`]; the simulation keeps one bucket of contacts per
 //! law and calls the kernel with static dispatch. A law never touches particles: it sees only the
 //! contact geometry and the relative motion increments, so every formula can be tested on its own.
 
+pub mod conformance;
+pub mod flat_joint;
 pub mod linear;
+pub mod parallel_bond;
 
+pub use flat_joint::{
+    ElementGeometry, FlatJoint, FlatJointElement, FlatJointParams, FlatJointState, Microstructure,
+    Moments,
+};
 pub use linear::{Linear, LinearParams, LinearState};
+pub use parallel_bond::{
+    BondState, BondStrength, ParallelBond, ParallelBondParams, ParallelBondState,
+};

@@ -155,7 +155,11 @@ impl Linear {
         let mag = fs.length();
         let slipping = mag > limit;
         if slipping {
-            fs = if mag > 0.0 { fs * (limit / mag) } else { Vec2::ZERO };
+            fs = if mag > 0.0 {
+                fs * (limit / mag)
+            } else {
+                Vec2::ZERO
+            };
         }
         let mut slip_work = 0.0;
         if slipping && p.ks > 0.0 {
