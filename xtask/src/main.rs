@@ -79,7 +79,14 @@ fn main() -> Result<()> {
             cargo(&root, &["fmt", "--all", "--", "--check"])?;
             cargo(
                 &root,
-                &["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"],
+                &[
+                    "clippy",
+                    "--workspace",
+                    "--all-targets",
+                    "--",
+                    "-D",
+                    "warnings",
+                ],
             )?;
             cargo(&root, &["test", "--workspace"])?;
             cargo(&root, &["doc", "--workspace", "--no-deps"])
@@ -103,7 +110,10 @@ fn print_report(dir: &Path, filter: Option<&str>) -> Result<()> {
     if rows.is_empty() {
         bail!("no criterion results under {}", dir.display());
     }
-    println!("{:<48} {:>12} {:>16}", "benchmark", "time [ms]", "elements/s");
+    println!(
+        "{:<48} {:>12} {:>16}",
+        "benchmark", "time [ms]", "elements/s"
+    );
     for r in rows {
         let per_s = r
             .elements

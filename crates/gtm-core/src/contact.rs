@@ -54,7 +54,11 @@ impl ContactFrame {
             Vec3::Z
         };
         let s = (helper - helper.dot(n) * n).normalize();
-        ContactFrame { n, s, t: n.cross(s) }
+        ContactFrame {
+            n,
+            s,
+            t: n.cross(s),
+        }
     }
 
     /// Carry the frame to a new normal `n_new` (unit) and spin it about `n_new` by `spin` radians.

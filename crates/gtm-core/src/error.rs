@@ -81,7 +81,11 @@ pub fn require_positive(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(GtmError::invalid(field, value, "must be a finite number > 0"))
+        Err(GtmError::invalid(
+            field,
+            value,
+            "must be a finite number > 0",
+        ))
     }
 }
 
@@ -90,7 +94,11 @@ pub fn require_non_negative(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(GtmError::invalid(field, value, "must be a finite number >= 0"))
+        Err(GtmError::invalid(
+            field,
+            value,
+            "must be a finite number >= 0",
+        ))
     }
 }
 

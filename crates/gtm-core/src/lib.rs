@@ -17,11 +17,11 @@ pub mod rng;
 
 /// The floating-point type used everywhere (double precision).
 pub type Real = f64;
-/// Three-dimensional double-precision vector.
-pub use glam::DVec3 as Vec3;
-/// Two-dimensional double-precision vector (in-plane contact-frame components).
-pub use glam::DVec2 as Vec2;
 /// Double-precision quaternion.
 pub use glam::DQuat as Quat;
+/// Two-dimensional double-precision vector (in-plane contact-frame components).
+pub use glam::DVec2 as Vec2;
+/// Three-dimensional double-precision vector.
+pub use glam::DVec3 as Vec3;
 
 pub use error::{GtmError, Result};

@@ -34,11 +34,20 @@ impl Material {
     /// Check every field; the error names the field as `{prefix}.field`.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         require_positive(&format!("{prefix}.density_kg_m3"), self.density_kg_m3)?;
-        require_positive(&format!("{prefix}.effective_modulus_pa"), self.effective_modulus_pa)?;
+        require_positive(
+            &format!("{prefix}.effective_modulus_pa"),
+            self.effective_modulus_pa,
+        )?;
         require_positive(&format!("{prefix}.stiffness_ratio"), self.stiffness_ratio)?;
         require_non_negative(&format!("{prefix}.friction"), self.friction)?;
-        require_non_negative(&format!("{prefix}.normal_damping_ratio"), self.normal_damping_ratio)?;
-        require_non_negative(&format!("{prefix}.shear_damping_ratio"), self.shear_damping_ratio)?;
+        require_non_negative(
+            &format!("{prefix}.normal_damping_ratio"),
+            self.normal_damping_ratio,
+        )?;
+        require_non_negative(
+            &format!("{prefix}.shear_damping_ratio"),
+            self.shear_damping_ratio,
+        )?;
         Ok(())
     }
 }
@@ -137,6 +146,10 @@ mod tests {
         assert!(e.contains("materials[2].effective_modulus_pa"), "{e}");
         a.effective_modulus_pa = 1e9;
         a.friction = f64::NAN;
-        assert!(a.validate("m").unwrap_err().to_string().contains("m.friction"));
+        assert!(a
+            .validate("m")
+            .unwrap_err()
+            .to_string()
+            .contains("m.friction"));
     }
 }

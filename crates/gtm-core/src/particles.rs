@@ -33,6 +33,8 @@ pub struct ParticleStore {
     pub force: Vec<Vec3>,
     /// Resultant contact moment of the current step \[N m\].
     pub torque: Vec<Vec3>,
+    /// Applied (external) force, constant until changed \[N\]; a load in a test.
+    pub external_force: Vec<Vec3>,
     /// Radii \[m\].
     pub radius: Vec<Real>,
     /// Masses \[kg\].
@@ -83,6 +85,7 @@ impl ParticleStore {
         self.omega.push(Vec3::ZERO);
         self.force.push(Vec3::ZERO);
         self.torque.push(Vec3::ZERO);
+        self.external_force.push(Vec3::ZERO);
         self.radius.push(radius);
         self.mass.push(mass);
         self.inertia.push(0.4 * mass * radius * radius);
@@ -130,6 +133,7 @@ impl ParticleStore {
         filt(&mut self.omega, keep);
         filt(&mut self.force, keep);
         filt(&mut self.torque, keep);
+        filt(&mut self.external_force, keep);
         filt(&mut self.radius, keep);
         filt(&mut self.mass, keep);
         filt(&mut self.inertia, keep);
@@ -150,6 +154,7 @@ impl ParticleStore {
             self.omega.len(),
             self.force.len(),
             self.torque.len(),
+            self.external_force.len(),
             self.radius.len(),
             self.mass.len(),
             self.inertia.len(),
@@ -188,6 +193,7 @@ impl ParticleStore {
         p(&mut self.omega, perm);
         p(&mut self.force, perm);
         p(&mut self.torque, perm);
+        p(&mut self.external_force, perm);
         p(&mut self.radius, perm);
         p(&mut self.mass, perm);
         p(&mut self.inertia, perm);
@@ -237,7 +243,8 @@ mod tests {
     fn retain_and_permute() {
         let mut p = ParticleStore::new();
         for i in 0..4 {
-            p.push(Vec3::splat(i as f64), 1.0 + i as f64, 1000.0, 0).unwrap();
+            p.push(Vec3::splat(i as f64), 1.0 + i as f64, 1000.0, 0)
+                .unwrap();
         }
         let map = p.retain(&[true, false, true, true]);
         assert_eq!(map, vec![0, u32::MAX, 1, 2]);

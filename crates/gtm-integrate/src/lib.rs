@@ -28,6 +28,8 @@ pub struct StepEnergy {
     pub gravity_work: Real,
     /// Work done on the assembly by particles with prescribed motion, `−Δt Σ F·v`.
     pub prescribed_work: Real,
+    /// Work of the applied (external) forces this step, `Δt Σ F_ext·v̄`.
+    pub applied_work: Real,
     /// Leapfrog correction term `½ Δt Σ (F·v^{n+½} + T·ω^{n+½})` of the contact forces, so that
     /// `KE + U − correction` is the conserved energy of the scheme (exact for linear springs).
     pub correction: Real,
@@ -39,6 +41,7 @@ impl StepEnergy {
         self.damping += o.damping;
         self.gravity_work += o.gravity_work;
         self.prescribed_work += o.prescribed_work;
+        self.applied_work += o.applied_work;
         self.correction += o.correction;
         self
     }
@@ -82,7 +85,7 @@ fn damped(f: Vec3, v: Vec3, alpha: Real) -> Vec3 {
 /// One leapfrog step over all particles. `p.force`/`p.torque` hold the contact resultants of
 /// this step; `inv_mass`/`inv_inertia` are the inertial (possibly density-scaled) inverses.
 ///
-/// Free particles: `F = F_c + m g`, `v^{n+½} = v^{n−½} + Δt (F + F^d(F, v^{n−½}))/m'`,
+/// Free particles: `F = F_c + m g + F_ext`, `v^{n+½} = v^{n−½} + Δt (F + F^d(F, v^{n−½}))/m'`,
 /// `x^{n+1} = x^n + Δt v^{n+½}`; `ω` likewise with the torque and `I'`.
 /// Prescribed particles keep their velocity and spin and move `x += Δt v`.
 ///
@@ -96,7 +99,10 @@ pub fn leapfrog(
     step: u64,
 ) -> Result<StepEnergy> {
     let n = p.len();
-    assert!(inv_mass.len() == n && inv_inertia.len() == n, "leapfrog: mass arrays");
+    assert!(
+        inv_mass.len() == n && inv_inertia.len() == n,
+        "leapfrog: mass arrays"
+    );
     let dt = s.dt;
     let alpha = s.local_damping;
     let g = s.gravity;
@@ -104,6 +110,7 @@ pub fn leapfrog(
     let mass = &p.mass;
     let inertia = &p.inertia;
     let force = &p.force;
+    let external = &p.external_force;
     let torque = &p.torque;
     let motion = &p.motion;
     let radius = &p.radius;
@@ -129,7 +136,7 @@ pub fn leapfrog(
                     }
                     continue;
                 }
-                let f = force[i] + g * mass[i];
+                let f = force[i] + g * mass[i] + external[i];
                 let fd = if alpha > 0.0 {
                     damped(f, v_old, alpha)
                 } else {
@@ -160,10 +167,11 @@ pub fn leapfrog(
                 if track {
                     let vbar = 0.5 * (v_old + v_new);
                     let wbar = 0.5 * (w_old + w_new);
-                    e.kinetic += 0.5 * (mass[i] * v_new.length_squared()
-                        + inertia[i] * w_new.length_squared());
+                    e.kinetic += 0.5
+                        * (mass[i] * v_new.length_squared() + inertia[i] * w_new.length_squared());
                     e.damping -= dt * (fd.dot(vbar) + td.dot(wbar));
                     e.gravity_work += dt * (g * mass[i]).dot(vbar);
+                    e.applied_work += dt * external[i].dot(vbar);
                     e.correction += 0.5 * dt * (force[i].dot(v_new) + t.dot(w_new));
                 }
             }
@@ -322,7 +330,8 @@ mod tests {
 
     #[test]
     fn critical_step_of_a_single_spring() {
-        let (dt, i) = critical_timestep(&[2.0, 3.0], &[1.0, 1.0], &[8.0, 8.0], &[0.0, 0.0]).unwrap();
+        let (dt, i) =
+            critical_timestep(&[2.0, 3.0], &[1.0, 1.0], &[8.0, 8.0], &[0.0, 0.0]).unwrap();
         assert_relative_eq!(dt, (2.0f64 * 2.0 / 8.0).sqrt());
         assert_eq!(i, 0);
         assert!(critical_timestep(&[1.0], &[1.0], &[0.0], &[0.0]).is_none());

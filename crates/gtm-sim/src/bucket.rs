@@ -129,10 +129,7 @@ impl<L: ContactLaw> Bucket<L> {
 /// How the pieces of a bucket's contacts are found.
 pub(crate) trait PieceSource: Sync {
     /// Geometry `(gap, normal, contact point)` and the kinematics of both pieces.
-    fn pieces(
-        &self,
-        pair: [u32; 2],
-    ) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real);
+    fn pieces(&self, pair: [u32; 2]) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real);
 }
 
 /// Ball–ball pieces from the particle store.
@@ -140,10 +137,7 @@ pub(crate) struct Balls<'a>(pub &'a ParticleStore);
 
 impl PieceSource for Balls<'_> {
     #[inline]
-    fn pieces(
-        &self,
-        pair: [u32; 2],
-    ) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
+    fn pieces(&self, pair: [u32; 2]) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
         let p = self.0;
         let (i, j) = (pair[0] as usize, pair[1] as usize);
         let x1 = p.pos[i];
@@ -181,10 +175,7 @@ pub(crate) struct BallsAndWalls<'a> {
 
 impl PieceSource for BallsAndWalls<'_> {
     #[inline]
-    fn pieces(
-        &self,
-        pair: [u32; 2],
-    ) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
+    fn pieces(&self, pair: [u32; 2]) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
         let p = self.particles;
         let i = pair[0] as usize;
         let w = &self.walls[pair[1] as usize];

@@ -29,6 +29,9 @@ pub struct EnergyLedger {
     pub gravity_work: Real,
     /// Cumulative work of particles with prescribed motion.
     pub prescribed_work: Real,
+    /// Cumulative work of the applied (external) particle forces.
+    #[serde(default)]
+    pub applied_work: Real,
     /// Cumulative strain energy released by bond breaks.
     pub bond_break: Real,
     /// Current leapfrog correction term.
@@ -50,7 +53,7 @@ impl EnergyLedger {
 
     /// External work so far (walls, gravity, prescribed particles).
     pub fn external_work(&self) -> Real {
-        self.wall_work + self.gravity_work + self.prescribed_work
+        self.wall_work + self.gravity_work + self.prescribed_work + self.applied_work
     }
 
     /// Energy balance error `H − H0 + D − W` \[J\].

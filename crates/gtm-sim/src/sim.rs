@@ -8,10 +8,14 @@
 use crate::bucket::{
     force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ContactOut, TaggedBreak,
 };
+use crate::cracks::{BondLaw, BreakCounts, CrackRecord};
 use crate::energy::EnergyLedger;
 use crate::wall::{update_areas, Wall};
-use gtm_contact::{Linear, LinearParams};
-use gtm_core::contact::{ContactLaw, TimestepStiffness};
+use gtm_contact::{
+    FlatJoint, FlatJointParams, FlatJointState, Linear, LinearParams, LinearState, ParallelBond,
+    ParallelBondParams, ParallelBondState,
+};
+use gtm_core::contact::{ContactFrame, ContactLaw, TimestepStiffness};
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::{Motion, ParticleStore};
@@ -45,6 +49,10 @@ pub struct SimSettings {
     pub track_energy: bool,
     /// Density scaling (quasi-static packing only: time loses its meaning).
     pub density_scaling: bool,
+    /// Keep a record of every bond and flat-joint element break (the crack log). Break counts are
+    /// kept either way.
+    #[serde(default)]
+    pub record_cracks: bool,
 }
 
 impl Default for SimSettings {
@@ -59,6 +67,7 @@ impl Default for SimSettings {
             broad_phase: BroadPhaseKind::default(),
             track_energy: false,
             density_scaling: false,
+            record_cracks: false,
         }
     }
 }
@@ -91,6 +100,28 @@ impl SimSettings {
         }
         Ok(())
     }
+}
+
+/// A particle–particle contact offered for bonding by [`Simulation::install_bonds`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BondCandidate {
+    /// Piece 1 (the lower id).
+    pub i: usize,
+    /// Piece 2.
+    pub j: usize,
+    /// Contact gap \[m\] (negative when overlapping).
+    pub gap: Real,
+    /// The linear parameters the contact has from its materials.
+    pub linear: LinearParams,
+}
+
+/// The bond to install on a contact.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BondChoice {
+    /// A linear parallel bond.
+    ParallelBond(ParallelBondParams),
+    /// A flat joint.
+    FlatJoint(FlatJointParams),
 }
 
 /// A per-step sample of the state, for `history.csv`.
@@ -151,8 +182,16 @@ pub struct Simulation {
     linear: Bucket<Linear>,
     /// Frictional ball–wall contacts, pairs `[particle, wall]`, sorted by `(wall, particle)`.
     wall_linear: Bucket<Linear>,
+    /// Parallel-bonded contacts (persist by topology), sorted by pair.
+    pbond: Bucket<ParallelBond>,
+    /// Flat-jointed contacts (persist by topology), sorted by pair.
+    fjoint: Bucket<FlatJoint>,
     /// Sorted keys of bonded pairs (excluded from the frictional bucket).
     bonded_keys: Vec<[u32; 2]>,
+    /// Break counts by law and mode.
+    pub breaks: BreakCounts,
+    /// The crack log (only filled when `settings.record_cracks`).
+    pub cracks: Vec<CrackRecord>,
     /// Positions at the last neighbour build.
     ref_pos: Vec<Vec3>,
     /// Wall position coordinates at the last neighbour build.
@@ -225,7 +264,11 @@ impl Simulation {
             skin,
             linear: Bucket::default(),
             wall_linear: Bucket::default(),
+            pbond: Bucket::default(),
+            fjoint: Bucket::default(),
             bonded_keys: Vec::new(),
+            breaks: BreakCounts::default(),
+            cracks: Vec::new(),
             ref_pos: Vec::new(),
             ref_walls: Vec::new(),
             rebuilds: 0,
@@ -252,9 +295,30 @@ impl Simulation {
         &self.wall_linear
     }
 
-    /// Per-contact outputs of the last step: frictional, then wall contacts.
+    /// The parallel-bond bucket.
+    pub fn parallel_bonds(&self) -> &Bucket<ParallelBond> {
+        &self.pbond
+    }
+
+    /// The flat-joint bucket.
+    pub fn flat_joints(&self) -> &Bucket<FlatJoint> {
+        &self.fjoint
+    }
+
+    /// Per-contact outputs of the last step, in the order frictional, wall, parallel-bond,
+    /// flat-joint contacts (see [`Simulation::output_offsets`]).
     pub fn contact_outputs(&self) -> &[ContactOut] {
         &self.scratch.out
+    }
+
+    /// Start of each bucket in [`Simulation::contact_outputs`]: `[linear, wall, parallel bond,
+    /// flat joint, end]`.
+    pub fn output_offsets(&self) -> [usize; 5] {
+        let a = self.linear.len();
+        let b = a + self.wall_linear.len();
+        let c = b + self.pbond.len();
+        let d = c + self.fjoint.len();
+        [0, a, b, c, d]
     }
 
     /// Whether the neighbour list must be rebuilt: some particle moved more than half the skin,
@@ -378,9 +442,7 @@ impl Simulation {
     /// in ascending order, the low bit telling whether it is piece 2.
     fn build_gather_index(&mut self) {
         let n = self.particles.len();
-        let nl = self.linear.len();
-        let nw = self.wall_linear.len();
-        let total = nl + nw;
+        let [_, off_w, off_pb, off_fj, total] = self.output_offsets();
         let s = &mut self.scratch;
         s.out.clear();
         s.out.resize(total, ContactOut::default());
@@ -392,6 +454,10 @@ impl Simulation {
         }
         for p in &self.wall_linear.pairs {
             s.csr_offsets[p[0] as usize + 1] += 1;
+        }
+        for p in self.pbond.pairs.iter().chain(self.fjoint.pairs.iter()) {
+            s.csr_offsets[p[0] as usize + 1] += 1;
+            s.csr_offsets[p[1] as usize + 1] += 1;
         }
         for i in 0..n {
             s.csr_offsets[i + 1] += s.csr_offsets[i];
@@ -409,7 +475,15 @@ impl Simulation {
             put(p[1], ((c as u32) << 1) | 1);
         }
         for (c, p) in self.wall_linear.pairs.iter().enumerate() {
-            put(p[0], ((nl + c) as u32) << 1);
+            put(p[0], ((off_w + c) as u32) << 1);
+        }
+        for (c, p) in self.pbond.pairs.iter().enumerate() {
+            put(p[0], ((off_pb + c) as u32) << 1);
+            put(p[1], (((off_pb + c) as u32) << 1) | 1);
+        }
+        for (c, p) in self.fjoint.pairs.iter().enumerate() {
+            put(p[0], ((off_fj + c) as u32) << 1);
+            put(p[1], (((off_fj + c) as u32) << 1) | 1);
         }
     }
 
@@ -432,6 +506,16 @@ impl Simulation {
         for (c, p) in self.wall_linear.pairs.iter().enumerate() {
             let k = Linear::stiffness(&self.wall_linear.params[c], &self.wall_linear.state[c]);
             add(p[0] as usize, k);
+        }
+        for (c, p) in self.pbond.pairs.iter().enumerate() {
+            let k = ParallelBond::stiffness(&self.pbond.params[c], &self.pbond.state[c]);
+            add(p[0] as usize, k);
+            add(p[1] as usize, k);
+        }
+        for (c, p) in self.fjoint.pairs.iter().enumerate() {
+            let k = FlatJoint::stiffness(&self.fjoint.params[c], &self.fjoint.state[c]);
+            add(p[0] as usize, k);
+            add(p[1] as usize, k);
         }
         // A particle without any candidate contact: assume one contact with an equal twin, so
         // that the step stays sensible while contacts form.
@@ -555,10 +639,12 @@ impl Simulation {
         let dt = self.dt;
         let track = self.settings.track_energy;
         // Force pass, bucket by bucket, each in parallel.
-        let nl = self.linear.len();
+        let [_, off_w, off_pb, off_fj, _] = self.output_offsets();
         let s = &mut self.scratch;
         s.breaks.clear();
-        let (out_lin, out_wall) = s.out.split_at_mut(nl);
+        let (out_lin, rest) = s.out.split_at_mut(off_w);
+        let (out_wall, rest) = rest.split_at_mut(off_pb - off_w);
+        let (out_pb, out_fj) = rest.split_at_mut(off_fj - off_pb);
         let mut sums = force_pass::<Linear, _, false>(
             &mut self.linear,
             &Balls(&self.particles),
@@ -579,6 +665,30 @@ impl Simulation {
             &mut s.breaks,
         );
         sums = add_sums(sums, ws);
+        let mut pb_breaks = Vec::new();
+        if !self.pbond.is_empty() {
+            let bs = force_pass::<ParallelBond, _, true>(
+                &mut self.pbond,
+                &Balls(&self.particles),
+                dt,
+                track,
+                out_pb,
+                &mut pb_breaks,
+            );
+            sums = add_sums(sums, bs);
+        }
+        if !self.fjoint.is_empty() {
+            let bs = force_pass::<FlatJoint, _, true>(
+                &mut self.fjoint,
+                &Balls(&self.particles),
+                dt,
+                track,
+                out_fj,
+                &mut s.breaks,
+            );
+            sums = add_sums(sums, bs);
+        }
+        let fj_breaks = std::mem::take(&mut s.breaks);
         // Gather per particle in a fixed order.
         gather(
             &s.csr_offsets,
@@ -587,6 +697,9 @@ impl Simulation {
             &mut self.particles.force,
             &mut self.particles.torque,
         );
+        self.record_breaks(BondLaw::ParallelBond, &pb_breaks);
+        self.record_breaks(BondLaw::FlatJoint, &fj_breaks);
+        self.scratch.breaks = fj_breaks;
         // Walls: forces, stresses, servo.
         self.measure_walls();
         let old_wall_v: Vec<(Vec3, Real)> = if track {
@@ -638,6 +751,7 @@ impl Simulation {
                 led.damping += e.damping;
                 led.gravity_work += e.gravity_work;
                 led.prescribed_work += e.prescribed_work;
+                led.applied_work += e.applied_work;
                 led.wall_work += wall_work;
             }
         }
@@ -657,9 +771,9 @@ impl Simulation {
             w.contacts = 0;
             w.kn_sum = 0.0;
         }
-        let nl = self.linear.len();
+        let off_w = self.linear.len();
         for (c, p) in self.wall_linear.pairs.iter().enumerate() {
-            let o = &self.scratch.out[nl + c];
+            let o = &self.scratch.out[off_w + c];
             if o.active {
                 let w = &mut self.walls[p[1] as usize];
                 w.force += o.force;
@@ -695,13 +809,175 @@ impl Simulation {
         }
     }
 
-    /// Number of active contacts at the last step (ball–ball, ball–wall).
+    /// Number of active contacts at the last step (ball–ball of every law, ball–wall).
     pub fn active_contacts(&self) -> (usize, usize) {
-        let nl = self.linear.len();
+        let [_, off_w, off_pb, _, _] = self.output_offsets();
         let out = &self.scratch.out;
-        let a = out[..nl].iter().filter(|o| o.active).count();
-        let b = out[nl..].iter().filter(|o| o.active).count();
-        (a, b)
+        let active = |r: &[ContactOut]| r.iter().filter(|o| o.active).count();
+        let b = active(&out[off_w..off_pb]);
+        (active(&out[..off_w]) + active(&out[off_pb..]), b)
+    }
+
+    /// Count (and, when asked, log) the breaks of one bonded bucket; account their energy.
+    fn record_breaks(&mut self, law: BondLaw, breaks: &[TaggedBreak]) {
+        for b in breaks {
+            self.breaks.count(law, b.event.mode);
+            self.energy.bond_break += b.event.energy;
+            if self.settings.record_cracks {
+                let (pair, tag) = match law {
+                    BondLaw::ParallelBond => {
+                        (self.pbond.pairs[b.contact], self.pbond.tag[b.contact])
+                    }
+                    BondLaw::FlatJoint => {
+                        (self.fjoint.pairs[b.contact], self.fjoint.tag[b.contact])
+                    }
+                };
+                self.cracks.push(CrackRecord {
+                    time_s: self.time,
+                    step: self.step,
+                    law,
+                    contact: b.contact as u32,
+                    particles: pair,
+                    position_m: b.point + b.frame.from_plane(b.event.offset),
+                    normal: b.frame.n,
+                    radius_m: b.event.size,
+                    mode: b.event.mode,
+                    element: b.event.element,
+                    tag,
+                    sigma_pa: b.event.sigma,
+                    tau_pa: b.event.tau,
+                    strength_pa: b.event.strength,
+                    energy_j: b.event.energy,
+                });
+            }
+        }
+    }
+
+    /// Install bonds (physics.md §5 step 4): every particle–particle contact whose gap is at or
+    /// below `installation_gap` \[m\] is offered to `rule`, which returns the bond to install and
+    /// its class tag, or `None` to leave the contact frictional. A chosen contact leaves the
+    /// frictional bucket (its linear force is kept by a parallel bond, as PFC does); bonds start
+    /// stress-free. Contacts that form later are frictional with the material's linear law.
+    /// Returns the number of parallel bonds and flat joints installed.
+    pub fn install_bonds(
+        &mut self,
+        installation_gap: Real,
+        mut rule: impl FnMut(&BondCandidate) -> Option<(BondChoice, u32)>,
+    ) -> Result<(usize, usize)> {
+        require_range(
+            "installation_gap",
+            installation_gap,
+            -Real::INFINITY,
+            self.skin,
+        )
+        .map_err(|_| {
+            GtmError::invalid(
+                "installation_gap",
+                installation_gap,
+                format!(
+                    "must be finite and at most the Verlet skin {:e} m",
+                    self.skin
+                ),
+            )
+        })?;
+        self.rebuild_contacts()?;
+        let p = &self.particles;
+        let mut new_pb: Vec<(
+            [u32; 2],
+            ParallelBondParams,
+            ParallelBondState,
+            ContactFrame,
+            u32,
+        )> = Vec::new();
+        let mut new_fj: Vec<([u32; 2], FlatJointParams, FlatJointState, ContactFrame, u32)> =
+            Vec::new();
+        for c in 0..self.linear.len() {
+            let pair = self.linear.pairs[c];
+            let (i, j) = (pair[0] as usize, pair[1] as usize);
+            let d = p.pos[j] - p.pos[i];
+            let gap = d.length() - p.radius[i] - p.radius[j];
+            if gap > installation_gap {
+                continue;
+            }
+            let cand = BondCandidate {
+                i,
+                j,
+                gap,
+                linear: self.linear.params[c],
+            };
+            let Some((choice, tag)) = rule(&cand) else {
+                continue;
+            };
+            let lin_state: LinearState = self.linear.state[c];
+            let frame = if lin_state.active {
+                self.linear.frame[c]
+            } else {
+                ContactFrame::from_normal(d.normalize())
+            };
+            match choice {
+                BondChoice::ParallelBond(bp) => {
+                    bp.validate()?;
+                    new_pb.push((pair, bp, ParallelBondState::bonded(lin_state), frame, tag));
+                }
+                BondChoice::FlatJoint(fp) => {
+                    fp.validate()?;
+                    let st = FlatJointState::install(&fp);
+                    new_fj.push((pair, fp, st, frame, tag));
+                }
+            }
+        }
+        let counts = (new_pb.len(), new_fj.len());
+        // Merge into the (sorted) bonded buckets.
+        fn merge<L: ContactLaw>(
+            b: &mut Bucket<L>,
+            new: Vec<([u32; 2], L::Params, L::State, ContactFrame, u32)>,
+        ) {
+            if new.is_empty() {
+                return;
+            }
+            let old = std::mem::take(b);
+            let mut all: Vec<([u32; 2], L::Params, L::State, ContactFrame, u32)> = old
+                .pairs
+                .into_iter()
+                .zip(old.params)
+                .zip(old.state)
+                .zip(old.frame)
+                .zip(old.tag)
+                .map(|((((a, p), s), f), t)| (a, p, s, f, t))
+                .collect();
+            all.extend(new);
+            all.sort_by_key(|x| x.0);
+            all.dedup_by_key(|x| x.0);
+            for (a, p, s, f, t) in all {
+                b.push(a, p, s, f, t);
+            }
+        }
+        merge(&mut self.pbond, new_pb);
+        merge(&mut self.fjoint, new_fj);
+        self.bonded_keys = self
+            .pbond
+            .pairs
+            .iter()
+            .chain(self.fjoint.pairs.iter())
+            .copied()
+            .collect();
+        self.bonded_keys.sort_unstable();
+        self.rebuild_contacts()?;
+        Ok(counts)
+    }
+
+    /// Mutable access to the parameters of the bonded contacts (for strength scatter): calls `f`
+    /// for every parallel bond and every flat joint, in bucket order.
+    pub fn for_each_bond_strength(
+        &mut self,
+        mut f: impl FnMut(BondLaw, usize, &mut gtm_contact::BondStrength),
+    ) {
+        for (c, p) in self.pbond.params.iter_mut().enumerate() {
+            f(BondLaw::ParallelBond, c, &mut p.strength);
+        }
+        for (c, p) in self.fjoint.params.iter_mut().enumerate() {
+            f(BondLaw::FlatJoint, c, &mut p.strength);
+        }
     }
 
     /// Mean unbalanced force of the free particles over the mean force of the active contacts.
