@@ -5,10 +5,16 @@
 //! energy; writes and restores exact checkpoints.
 
 pub mod bucket;
+pub mod cracks;
 pub mod energy;
+pub mod packing;
+pub mod samples;
+pub mod scatter;
 pub mod sim;
 pub mod wall;
 
+pub use cracks::{BondLaw, BreakCounts, CrackRecord};
 pub use energy::EnergyLedger;
-pub use sim::{Sample, SimSettings, Simulation};
+pub use scatter::StrengthScatter;
+pub use sim::{BondCandidate, BondChoice, Sample, SimSettings, Simulation};
 pub use wall::{Wall, WallArea};

@@ -631,8 +631,11 @@ impl Simulation {
         Ok(())
     }
 
-    /// One cycle.
-    pub fn step(&mut self) -> Result<()> {
+    /// The force phase of a step: rebuild the neighbour list if needed, run every bucket's
+    /// force pass (in parallel) from the current state, gather the resultants into
+    /// `particles.force`/`torque`, and count the breaks. Does not move anything. Returns the sums
+    /// over the buckets.
+    pub fn compute_forces(&mut self) -> Result<BucketSums> {
         if self.needs_rebuild() {
             self.rebuild_contacts()?;
         }
@@ -700,6 +703,14 @@ impl Simulation {
         self.record_breaks(BondLaw::ParallelBond, &pb_breaks);
         self.record_breaks(BondLaw::FlatJoint, &fj_breaks);
         self.scratch.breaks = fj_breaks;
+        Ok(sums)
+    }
+
+    /// One cycle: forces, walls and servo, law of motion, energy, wall motion.
+    pub fn step(&mut self) -> Result<()> {
+        let sums = self.compute_forces()?;
+        let dt = self.dt;
+        let track = self.settings.track_energy;
         // Walls: forces, stresses, servo.
         self.measure_walls();
         let old_wall_v: Vec<(Vec3, Real)> = if track {
