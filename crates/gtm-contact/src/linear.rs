@@ -125,7 +125,7 @@ impl Linear {
     /// Returns the force on piece 2 (linear + dashpot), no moment; `slip_work` is
     /// `−½(F_s,old + F_s,new)·Δu_s^slip`, `Δu_s^slip = Δu_s + (F_s,new − F_s,old)/ks`;
     /// `dashpot_work` is `−F^d·Δu`.
-    #[inline]
+    #[inline(always)]
     pub fn update(
         p: &LinearParams,
         g: &ContactGeometry,

@@ -67,6 +67,7 @@ impl ContactFrame {
     /// with Rodrigues' formula `v' = v c + k × v + k (k·v)/(1 + c)`, `k = n × n_new`, `c = n·n_new`.
     /// Step (ii): rotate `s` about `n_new` by `spin` = `½(ω1 + ω2)·n Δt`.
     /// `s` is re-orthonormalised against `n_new` so that round-off does not accumulate.
+    #[inline(always)]
     pub fn update(&mut self, n_new: Vec3, spin: Real) {
         let k = self.n.cross(n_new);
         let c = self.n.dot(n_new);
@@ -78,7 +79,7 @@ impl ContactFrame {
         };
         if spin != 0.0 {
             let tt = n_new.cross(s);
-            let (sn, cs) = spin.sin_cos();
+            let (sn, cs) = small_angle_sin_cos(spin);
             s = s * cs + tt * sn;
         }
         let s = (s - s.dot(n_new) * n_new).normalize();
@@ -103,6 +104,21 @@ impl ContactFrame {
     #[inline]
     pub fn to_global(&self, a_n: Real, a: Vec2) -> Vec3 {
         self.n * a_n + self.s * a.x + self.t * a.y
+    }
+}
+
+/// `(sin φ, cos φ)`, by Taylor series for the small angles of one time step (|φ| < 1e-3: the
+/// truncation error is below 1e-21, i.e. exact in double precision) and by `sin_cos` otherwise.
+#[inline(always)]
+pub fn small_angle_sin_cos(phi: Real) -> (Real, Real) {
+    if phi.abs() < 1e-3 {
+        let p2 = phi * phi;
+        (
+            phi * (1.0 - p2 / 6.0 * (1.0 - p2 / 20.0)),
+            1.0 - p2 / 2.0 * (1.0 - p2 / 12.0 * (1.0 - p2 / 30.0)),
+        )
+    } else {
+        phi.sin_cos()
     }
 }
 
@@ -143,7 +159,7 @@ pub struct PieceKinematics {
 
 /// Relative motion of piece 2 with respect to piece 1 over `dt`, in the local frame `f`
 /// (physics.md §0): `Δu = [(v2 + ω2 × (x_c − x2)) − (v1 + ω1 × (x_c − x1))] Δt`, `Δθ = (ω2 − ω1) Δt`.
-#[inline]
+#[inline(always)]
 pub fn relative_motion(
     f: &ContactFrame,
     xc: Vec3,
@@ -290,6 +306,15 @@ mod tests {
         let q = crate::Quat::from_rotation_z(std::f64::consts::FRAC_PI_2);
         assert_abs_diff_eq!(f.n, q * Vec3::X, epsilon = 1e-12);
         assert_abs_diff_eq!(f.s, q * s0, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn small_angle_sin_cos_is_exact() {
+        for phi in [0.0, 1e-9, -3e-7, 2e-5, 9.99e-4, -9.99e-4, 1e-3, 0.3] {
+            let (s, c) = small_angle_sin_cos(phi);
+            assert!((s - phi.sin()).abs() <= 2e-16 * phi.abs().max(1e-300), "{phi}");
+            assert!((c - phi.cos()).abs() <= 2.3e-16, "{phi}");
+        }
     }
 
     #[test]

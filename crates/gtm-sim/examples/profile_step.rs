@@ -27,12 +27,13 @@ fn main() {
     let settings = SimSettings { local_damping: 0.7, skin_m: Some(0.05 * mm), ..Default::default() };
     let t = Instant::now();
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-    eprintln!("new {:.3} s", t.elapsed().as_secs_f64());
+    eprintln!("new {:.3} s, {} candidates", t.elapsed().as_secs_f64(), sim.linear_contacts().len());
     let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(50);
     let t = Instant::now();
     for _ in 0..n { sim.compute_forces().unwrap(); }
     eprintln!("compute_forces {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / n as f64);
+    let steps: usize = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(n);
     let t = Instant::now();
-    for _ in 0..n { sim.step().unwrap(); }
+    for _ in 0..steps { sim.step().unwrap(); }
     eprintln!("step {:.3} ms, rebuilds {}", t.elapsed().as_secs_f64() * 1e3 / n as f64, sim.rebuilds);
 }

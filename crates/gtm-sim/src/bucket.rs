@@ -128,41 +128,58 @@ impl<L: ContactLaw> Bucket<L> {
 
 /// How the pieces of a bucket's contacts are found.
 pub(crate) trait PieceSource: Sync {
-    /// Geometry `(gap, normal, contact point)` and the kinematics of both pieces.
-    fn pieces(&self, pair: [u32; 2]) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real);
+    /// Gap and unit normal (piece 1 → piece 2) of a pair: the cheap test done for every
+    /// candidate.
+    fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3);
+    /// Contact point, the kinematics of both pieces, and the frame spin rate `½(ω1 + ω2)·n`,
+    /// for a pair whose gap and normal are known.
+    fn kinematics(
+        &self,
+        pair: [u32; 2],
+        gap: Real,
+        n: Vec3,
+    ) -> (Vec3, PieceKinematics, PieceKinematics, Real);
 }
 
 /// Ball–ball pieces from the particle store.
 pub(crate) struct Balls<'a>(pub &'a ParticleStore);
 
 impl PieceSource for Balls<'_> {
-    #[inline]
-    fn pieces(&self, pair: [u32; 2]) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
+    #[inline(always)]
+    fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3) {
+        let p = self.0;
+        let (i, j) = (pair[0] as usize, pair[1] as usize);
+        let d = p.pos[j] - p.pos[i];
+        let dist = d.length();
+        let n = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::Z };
+        (dist - p.radius[i] - p.radius[j], n)
+    }
+
+    #[inline(always)]
+    fn kinematics(
+        &self,
+        pair: [u32; 2],
+        gap: Real,
+        n: Vec3,
+    ) -> (Vec3, PieceKinematics, PieceKinematics, Real) {
         let p = self.0;
         let (i, j) = (pair[0] as usize, pair[1] as usize);
         let x1 = p.pos[i];
-        let x2 = p.pos[j];
-        let d = x2 - x1;
-        let dist = d.length();
-        let n = if dist > 0.0 { d / dist } else { Vec3::Z };
-        let gap = dist - p.radius[i] - p.radius[j];
         let xc = x1 + n * (p.radius[i] + 0.5 * gap);
-        let spin = 0.5 * (p.omega[i] + p.omega[j]).dot(n);
+        let (w1, w2) = (p.omega[i], p.omega[j]);
         (
-            gap,
-            n,
             xc,
             PieceKinematics {
                 x: x1,
                 v: p.vel[i],
-                w: p.omega[i],
+                w: w1,
             },
             PieceKinematics {
-                x: x2,
+                x: p.pos[j],
                 v: p.vel[j],
-                w: p.omega[j],
+                w: w2,
             },
-            spin,
+            0.5 * (w1 + w2).dot(n),
         )
     }
 }
@@ -175,29 +192,38 @@ pub(crate) struct BallsAndWalls<'a> {
 
 impl PieceSource for BallsAndWalls<'_> {
     #[inline]
-    fn pieces(&self, pair: [u32; 2]) -> (Real, Vec3, Vec3, PieceKinematics, PieceKinematics, Real) {
+    fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3) {
+        let i = pair[0] as usize;
+        let w = &self.walls[pair[1] as usize];
+        let g = w.shape.geometry(self.particles.pos[i], self.particles.radius[i]);
+        (g.gap, g.normal)
+    }
+
+    #[inline]
+    fn kinematics(
+        &self,
+        pair: [u32; 2],
+        gap: Real,
+        n: Vec3,
+    ) -> (Vec3, PieceKinematics, PieceKinematics, Real) {
         let p = self.particles;
         let i = pair[0] as usize;
         let w = &self.walls[pair[1] as usize];
-        let g = w.shape.geometry(p.pos[i], p.radius[i]);
-        let v_wall = w.surface_velocity(g.normal);
+        let xc = p.pos[i] + n * (p.radius[i] + 0.5 * gap);
         // A wall does not spin: the frame spins with half the ball's spin about n.
-        let spin = 0.5 * p.omega[i].dot(g.normal);
         (
-            g.gap,
-            g.normal,
-            g.point,
+            xc,
             PieceKinematics {
                 x: p.pos[i],
                 v: p.vel[i],
                 w: p.omega[i],
             },
             PieceKinematics {
-                x: g.point,
-                v: v_wall,
+                x: xc,
+                v: w.surface_velocity(n),
                 w: Vec3::ZERO,
             },
-            spin,
+            0.5 * p.omega[i].dot(n),
         )
     }
 }
@@ -228,14 +254,17 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
             for k in 0..state.len() {
                 let idx = base + k;
                 let pair = b.pairs[idx];
-                let (gap, n, xc, p1, p2, spin) = src.pieces(pair);
-                let params = &b.params[idx];
+                let (gap, n) = src.gap_normal(pair);
                 if !ALWAYS && gap > 0.0 {
                     // Apart: a frictional contact carries nothing and forgets its history.
                     state[k] = L::State::default();
-                    out[k] = ContactOut::default();
+                    if out[k].active {
+                        out[k] = ContactOut::default();
+                    }
                     continue;
                 }
+                let (xc, p1, p2, spin) = src.kinematics(pair, gap, n);
+                let params = &b.params[idx];
                 let fr = &mut frame[k];
                 if !ALWAYS && !L::is_bonded(params, &state[k]) && fr.n.dot(n) < 0.5 {
                     // Fresh frame for a (re)activated frictional contact.
