@@ -1,1 +1,146 @@
-fn main() {}
+//! `gtm`: the command-line tool. One subcommand per job; the work is done in `gtm-io`
+//! (`gtm_io::runner`), this file only parses arguments, shows progress and prints results.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// gtm: discrete-element simulations for rock mechanics.
+#[derive(Debug, Parser)]
+#[command(name = "gtm", version)]
+struct Cli {
+    #[command(subcommand)]
+    job: Job,
+}
+
+#[derive(Debug, Subcommand)]
+enum Job {
+    /// Run a scene file; writes run.ron, history.csv, VTK frames, checkpoints, particles.csv and summary.json into --out
+    Run {
+        /// Scene file (RON), e.g. data/scenes/box_compaction.ron
+        scene: PathBuf,
+        /// Output directory (created if needed)
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Number of worker threads (default: one per core); results do not depend on it
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+        /// Continue from DIR/checkpoint.bin if it exists (up to the scene's run.steps)
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Check a scene file: parse, validate and build the particles and walls without running
+    Check {
+        /// Scene file (RON)
+        scene: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.job {
+        Job::Run {
+            scene,
+            out,
+            threads,
+            resume,
+        } => {
+            if let Some(n) = threads {
+                anyhow::ensure!(n >= 1, "--threads must be at least 1 (got {n})");
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build_global()
+                    .context("cannot start the thread pool")?;
+            }
+            let bar = ProgressBar::new(0).with_style(
+                ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:40}] {pos}/{len} steps ({per_sec}, eta {eta})",
+                )?
+                .progress_chars("=> "),
+            );
+            let result = gtm_io::run_scene_file(
+                &scene,
+                &out,
+                &mut |step, max| {
+                    bar.set_length(max);
+                    bar.set_position(step);
+                },
+                resume,
+            );
+            bar.finish_and_clear();
+            let s = result?;
+            if let Some(k) = s.resumed_from_step {
+                println!("resumed from step {k}");
+            }
+            println!(
+                "{}: {} particles, {} steps ({:?}), {:.4e} s simulated, dt {:.3e} s, {:.1} s wall time ({:.0} steps/s)",
+                s.scene,
+                s.particles,
+                s.steps,
+                s.stop_reason,
+                s.simulated_time_s,
+                s.dt_s,
+                s.run_time_s,
+                s.steps_per_second
+            );
+            println!(
+                "unbalanced force ratio {:.3e}, {} ball-ball + {} ball-wall contacts{}",
+                s.unbalanced_force_ratio,
+                s.active_ball_contacts,
+                s.active_wall_contacts,
+                s.solid_fraction
+                    .map(|f| format!(", solid fraction {f:.4}"))
+                    .unwrap_or_default()
+            );
+            for w in &s.walls {
+                match w.target_stress_pa {
+                    Some(t) => {
+                        println!(
+                        "  {:>8}: stress {:.4e} Pa (target {:.4e} Pa, {:+.2} %), position {:.6e} m",
+                        w.name,
+                        w.stress_pa,
+                        t,
+                        if t > 0.0 { 100.0 * (w.stress_pa - t) / t } else { 0.0 },
+                        w.position_m
+                    )
+                    }
+                    None => println!(
+                        "  {:>8}: stress {:.4e} Pa, position {:.6e} m",
+                        w.name, w.stress_pa, w.position_m
+                    ),
+                }
+            }
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        Job::Check { scene } => {
+            let c = gtm_io::check_scene_file(&scene)?;
+            println!(
+                "{}: ok, {} particles (radius {:.4e} to {:.4e} m), walls [{}], dt {:.3e} s (critical {:.3e} s){}",
+                c.scene,
+                c.particles,
+                c.radius_range_m.0,
+                c.radius_range_m.1,
+                c.walls.join(", "),
+                c.dt_s,
+                c.dt_critical_s,
+                c.solid_fraction
+                    .map(|f| format!(", solid fraction {f:.4}"))
+                    .unwrap_or_default()
+            );
+            Ok(())
+        }
+    }
+}

@@ -1,5 +1,5 @@
 //! `gtm-io`: the file formats of gtm. Scene files (RON), particle CSV, results (CSV/JSON), VTK
-//! files for ParaView; atomic writes.
+//! files for ParaView; atomic writes; running a scene into an output directory.
 //!
 //! * [`atomic`]: write to a temporary file, fsync, rename ([`write_atomic`],
 //!   [`write_json_atomic`], [`write_ron_atomic`]). Every finished result file goes through it.
@@ -9,6 +9,11 @@
 //!   ParaView, written by hand.
 //! * [`history`]: incremental time-series CSV ([`HistoryWriter`]) that survives a crash, and
 //!   [`read_csv_table`].
+//! * [`scene`]: the RON scene file ([`load_scene`], [`parse_scene`], [`Scene::validate`]) and
+//!   [`build_simulation`].
+//! * [`runner`]: [`run_scene`], the `gtm run` job: `run.ron`, `history.csv`, `.vtu` frames with a
+//!   `.pvd` index, `checkpoint.bin`, `particles.csv` and `summary.json` in one directory, with
+//!   resume from the checkpoint.
 //!
 //! Everything is SI; column and array names carry their unit (`time_s`, `axial_stress_pa`).
 //! All errors are [`gtm_core::GtmError`]: [`GtmError::Io`](gtm_core::GtmError::Io) names the
@@ -20,6 +25,8 @@
 pub mod atomic;
 pub mod history;
 pub mod particles_csv;
+pub mod runner;
+pub mod scene;
 pub mod vtk;
 
 pub use atomic::{write_atomic, write_json_atomic, write_ron_atomic};
@@ -27,6 +34,10 @@ pub use history::{parse_csv_table, read_csv_table, HistoryWriter};
 pub use particles_csv::{
     parse_particles_csv, read_particles_csv, write_particles_csv, PARTICLES_CSV_HEADER,
 };
+pub use runner::{
+    check_scene_file, run_scene, run_scene_file, RunOutputs, RunSummary, SceneCheck, StopReason,
+};
+pub use scene::{build_simulation, load_scene, parse_scene, Scene};
 pub use vtk::{
     write_discs_vtu, write_points_vtu, write_points_vtu_with, PointData, PvdIndex, VtuEncoding,
 };

@@ -198,6 +198,40 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
+/// Undo [`xml_escape`] (the five named entities and decimal/hex character references).
+fn xml_unescape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut rest = s;
+    while let Some(i) = rest.find('&') {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i..];
+        let Some(end) = tail.find(';') else {
+            out.push_str(tail);
+            return out;
+        };
+        let ent = &tail[1..end];
+        let c = match ent {
+            "amp" => Some('&'),
+            "lt" => Some('<'),
+            "gt" => Some('>'),
+            "quot" => Some('"'),
+            "apos" => Some('\''),
+            _ => ent
+                .strip_prefix("#x")
+                .and_then(|h| u32::from_str_radix(h, 16).ok())
+                .or_else(|| ent.strip_prefix('#').and_then(|d| d.parse().ok()))
+                .and_then(char::from_u32),
+        };
+        match c {
+            Some(c) => out.push(c),
+            None => out.push_str(&tail[..=end]),
+        }
+        rest = &tail[end + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Standard base64 (RFC 4648, with padding).
 fn base64_encode(bytes: &[u8], out: &mut String) {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -462,6 +496,61 @@ impl PvdIndex {
         s.push_str("  </Collection>\n");
         s.push_str("</VTKFile>\n");
         s
+    }
+
+    /// Parse a `.pvd` collection written by [`PvdIndex::write`] (as when a run is resumed): every
+    /// `<DataSet ... timestep="t" ... file="f"/>` element becomes an entry, in file order.
+    /// `source_name` names the source in errors.
+    ///
+    /// # Errors
+    /// [`GtmError::Parse`] with the 1-based line of a `DataSet` element that lacks a `timestep` or
+    /// `file` attribute or whose time step is not a finite number.
+    pub fn parse(text: &str, source_name: &str) -> Result<Self> {
+        let mut idx = PvdIndex::new();
+        for (ln, line) in text.lines().enumerate() {
+            let mut rest = line;
+            while let Some(start) = rest.find("<DataSet") {
+                let after = &rest[start + "<DataSet".len()..];
+                let end = after.find('>').unwrap_or(after.len());
+                let attrs = &after[..end];
+                rest = &after[end..];
+                let err = |message: String| GtmError::Parse {
+                    file: source_name.to_string(),
+                    line: ln + 1,
+                    message,
+                };
+                let get = |key: &str| -> Option<String> {
+                    let pat = format!("{key}=\"");
+                    let mut from = 0;
+                    while let Some(i) = attrs[from..].find(&pat) {
+                        let i = from + i;
+                        if i == 0 || attrs.as_bytes()[i - 1].is_ascii_whitespace() {
+                            let v = &attrs[i + pat.len()..];
+                            return v.find('"').map(|e| xml_unescape(&v[..e]));
+                        }
+                        from = i + pat.len();
+                    }
+                    None
+                };
+                let t = get("timestep")
+                    .ok_or_else(|| err("a DataSet element has no `timestep` attribute".into()))?;
+                let time: Real = t
+                    .trim()
+                    .parse()
+                    .ok()
+                    .filter(|v: &Real| v.is_finite())
+                    .ok_or_else(|| err(format!("timestep `{t}` is not a finite number")))?;
+                let file = get("file")
+                    .ok_or_else(|| err("a DataSet element has no `file` attribute".into()))?;
+                idx.push(time, file).map_err(|e| err(e.to_string()))?;
+            }
+        }
+        Ok(idx)
+    }
+
+    /// Keep only the entries for which `keep(time, file)` is true (in order).
+    pub fn retain(&mut self, mut keep: impl FnMut(Real, &str) -> bool) {
+        self.entries.retain(|(t, f)| keep(*t, f));
     }
 
     /// Write the index to `path` (usually `<run>/particles.pvd`) atomically.
@@ -848,6 +937,25 @@ mod tests {
         assert!(idx.push(f64::NAN, "x.vtu").is_err());
         assert!(idx.push(1.0, "").is_err());
         assert_eq!(idx.len(), 3);
+    }
+
+    #[test]
+    fn pvd_parses_back() {
+        let mut idx = PvdIndex::new();
+        idx.push(0.0, "particles_00000000.vtu").unwrap();
+        idx.push(1.0 / 3.0, "a&b \"c\".vtu").unwrap();
+        idx.push(2.5e-7, "particles_00000100.vtu").unwrap();
+        let back = PvdIndex::parse(&idx.to_xml(), "p.pvd").unwrap();
+        assert_eq!(back, idx);
+        let mut kept = back.clone();
+        kept.retain(|t, _| t < 0.1);
+        assert_eq!(kept.len(), 2);
+        let bad = "<Collection>\n<DataSet timestep=\"x\" file=\"a.vtu\"/>\n";
+        match PvdIndex::parse(bad, "p.pvd") {
+            Err(GtmError::Parse { line, .. }) => assert_eq!(line, 2),
+            other => panic!("{other:?}"),
+        }
+        assert!(PvdIndex::parse("<DataSet timestep=\"1\"/>", "p").is_err());
     }
 
     #[test]

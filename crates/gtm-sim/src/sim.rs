@@ -115,6 +115,15 @@ pub struct BondCandidate {
     pub linear: LinearParams,
 }
 
+/// A contact about to enter a bucket: pair, parameters, state, frame, tag.
+type NewContact<L> = (
+    [u32; 2],
+    <L as ContactLaw>::Params,
+    <L as ContactLaw>::State,
+    ContactFrame,
+    u32,
+);
+
 /// The bond to install on a contact.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BondChoice {
@@ -939,15 +948,12 @@ impl Simulation {
         }
         let counts = (new_pb.len(), new_fj.len());
         // Merge into the (sorted) bonded buckets.
-        fn merge<L: ContactLaw>(
-            b: &mut Bucket<L>,
-            new: Vec<([u32; 2], L::Params, L::State, ContactFrame, u32)>,
-        ) {
+        fn merge<L: ContactLaw>(b: &mut Bucket<L>, new: Vec<NewContact<L>>) {
             if new.is_empty() {
                 return;
             }
             let old = std::mem::take(b);
-            let mut all: Vec<([u32; 2], L::Params, L::State, ContactFrame, u32)> = old
+            let mut all: Vec<NewContact<L>> = old
                 .pairs
                 .into_iter()
                 .zip(old.params)

@@ -1,0 +1,1074 @@
+//! Scene files: the RON description of one simulation (materials, particles, walls, run control).
+//!
+//! ```
+//! let text = r#"
+//! Scene(
+//!     name: "box-compaction",
+//!     seed: 42,
+//!     // gtm_core::material::Material; friction is the ball-ball friction.
+//!     materials: [(name: "granite", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e9,
+//!                  stiffness_ratio: 1.5, friction: 0.3)],
+//!     // Or: particles: Csv(path: "specimen.csv", material: 0)  (relative to the scene file)
+//!     particles: Generate(
+//!         region: Box(min_m: (0.0, 0.0, 0.0), max_m: (0.01, 0.01, 0.01)),
+//!         count: 200, radius_min_m: 2.5e-4, radius_max_m: 4.0e-4, material: 0,
+//!         initial_solid_fraction: 0.3,
+//!     ),
+//!     // Six planes x_min, x_max, y_min, y_max, z_min, z_max around the box.
+//!     box_walls: BoxWalls(
+//!         min_m: (0.0, 0.0, 0.0), max_m: (0.01, 0.01, 0.01),
+//!         effective_modulus_pa: 1.0e9, stiffness_ratio: 1.5, friction: 0.0,
+//!         motion: Servo(target_stress_pa: 1.0e5, relaxation: 0.5, max_speed_m_s: 0.5),
+//!     ),
+//!     // More walls, each with its own shape and motion.
+//!     walls: [
+//!         (name: "floor", shape: Plane(point_m: (0, 0, -0.001), inward_normal: (0, 0, 1)),
+//!          effective_modulus_pa: 1.0e9, stiffness_ratio: 1.5, friction: 0.0, motion: Fixed),
+//!     ],
+//!     run: (
+//!         steps: 20000,
+//!         stop_when_unbalanced_below: 1.0e-5,
+//!         stop_requires_servo_within: 0.01,
+//!         settings: (timestep_factor: 0.5, local_damping: 0.7),
+//!         history_interval_steps: 100,
+//!         vtk_interval_steps: 2000,
+//!         checkpoint_interval_steps: 10000,
+//!     ),
+//! )
+//! "#;
+//! let scene = gtm_io::parse_scene(text, "example.ron").unwrap();
+//! assert_eq!(scene.wall_specs().len(), 7);
+//! ```
+//!
+//! Rules of the format:
+//!
+//! * Every struct and enum denies unknown fields: a misspelt field is a
+//!   [`GtmError::Parse`] naming the field and its line (the column is in the message).
+//! * Units are SI and appear in the field names (`_m`, `_pa`, `_kg_m3`, `_s`, `_m_s`).
+//!   Direction vectors (`inward_normal`, `axis`) need not be unit length.
+//! * `Option` fields may be written as `Some(x)`, plain `x` (the `implicit_some` extension is on)
+//!   or left out (= `None`). Fields with a default may be left out.
+//! * After parsing, [`Scene::validate`] checks every value; an error names the field with its
+//!   path, e.g. `materials[0].effective_modulus_pa`, `walls[2].shape.inward_normal`,
+//!   `run.settings.timestep_factor`, `particles.radius_min_m`.
+//!
+//! **Stop rule.** A run ends after `run.steps` steps (counted from the start of the run, also when
+//! resumed), once the simulated time reaches `run.end_time_s`, or earlier when
+//! `run.stop_when_unbalanced_below` is set and, at a history sample, the unbalanced-force ratio is
+//! below it with at least one active contact **and** (when `run.stop_requires_servo_within` is
+//! set) every servo wall's stress is within that relative tolerance of its target.
+
+use std::path::{Path, PathBuf};
+
+use gtm_core::error::{require_finite, require_non_negative, require_positive};
+use gtm_core::material::{ContactMaterial, Material};
+use gtm_core::particles::ParticleStore;
+use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_geom::neighbour::BroadPhaseKind;
+use gtm_geom::walls::WallShape;
+use gtm_integrate::wall::WallMotion;
+use gtm_sim::packing::random_box_packing;
+use gtm_sim::{SimSettings, Simulation, Wall, WallArea};
+use serde::{Deserialize, Serialize};
+
+use crate::atomic::io_err;
+use crate::particles_csv::read_particles_csv;
+
+/// A scene: everything needed to build and run one simulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Name of the scene, copied into `summary.json`.
+    pub name: String,
+    /// Seed of every random choice (particle generation); same seed, same specimen.
+    pub seed: u64,
+    /// Particle materials; particles refer to them by index (0-based).
+    pub materials: Vec<Material>,
+    /// Where the particles come from.
+    pub particles: Particles,
+    /// Optional box of six plane walls (`x_min`, `x_max`, `y_min`, `y_max`, `z_min`, `z_max`),
+    /// placed before the walls of `walls`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub box_walls: Option<BoxWalls>,
+    /// Further walls.
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    /// Run control: steps, stop rule, settings, output intervals.
+    pub run: RunSpec,
+}
+
+/// Where the particles come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Particles {
+    /// A loose random cloud ([`gtm_sim::packing::random_box_packing`]): radii uniform in
+    /// `[radius_min_m, radius_max_m]`, all scaled down together when needed so that the spheres
+    /// fill `initial_solid_fraction` of the region; walls then compact the cloud.
+    Generate {
+        /// Region filled with particles.
+        region: Region,
+        /// Number of particles.
+        count: usize,
+        /// Smallest radius drawn \[m\] (before the scaling to `initial_solid_fraction`).
+        radius_min_m: Real,
+        /// Largest radius drawn \[m\] (before the scaling to `initial_solid_fraction`).
+        radius_max_m: Real,
+        /// Material index (0-based) of every particle.
+        #[serde(default)]
+        material: usize,
+        /// Solid fraction of the loose cloud \[-\], in (0, 0.6]; 0.3-0.35 inserts quickly.
+        initial_solid_fraction: Real,
+    },
+    /// Spheres read from a particle CSV file (`x,y,z,r` in metres, see
+    /// [`crate::particles_csv`]); the density comes from the material.
+    Csv {
+        /// Path of the CSV file, relative to the scene file's directory unless absolute.
+        path: PathBuf,
+        /// Material index (0-based) of every particle.
+        #[serde(default)]
+        material: usize,
+    },
+}
+
+/// A region of space.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Region {
+    /// Axis-aligned box.
+    Box {
+        /// Lower corner \[m\].
+        min_m: Vec3,
+        /// Upper corner \[m\].
+        max_m: Vec3,
+    },
+}
+
+/// One wall.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// Name (letters, digits, `_`, `-`, `.`), unique; prefixes the wall's `history.csv` columns.
+    pub name: String,
+    /// Shape and initial position.
+    pub shape: WallShapeSpec,
+    /// Effective modulus E* of the ball–wall contacts \[Pa\] (`kn = π R E*` for a ball of radius R).
+    pub effective_modulus_pa: Real,
+    /// Normal-to-shear stiffness ratio of the ball–wall contacts \[-\].
+    pub stiffness_ratio: Real,
+    /// Friction coefficient of the ball–wall contacts \[-\].
+    pub friction: Real,
+    /// Normal critical-damping ratio of the ball–wall dashpot \[-\] (default 0).
+    #[serde(default)]
+    pub normal_damping_ratio: Real,
+    /// Shear critical-damping ratio of the ball–wall dashpot \[-\] (default 0).
+    #[serde(default)]
+    pub shear_damping_ratio: Real,
+    /// Motion: `Fixed` (default), `Velocity(velocity_m_s: (x, y, z))` \[m/s\] or
+    /// `Servo(target_stress_pa, relaxation, max_speed_m_s)` \[Pa, -, m/s\].
+    #[serde(default)]
+    pub motion: WallMotion,
+    /// Area over which the wall's stress is measured \[m²\]; `None` (default): from the other walls
+    /// (opposing plane pairs, or the cylinder's radius).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stress_area_m2: Option<Real>,
+}
+
+/// Shape of a wall as written in a scene.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum WallShapeSpec {
+    /// Infinite plane.
+    Plane {
+        /// A point on the plane \[m\].
+        point_m: Vec3,
+        /// Normal pointing towards the particles (any non-zero length).
+        inward_normal: Vec3,
+    },
+    /// Inside of an infinite circular cylinder (particles inside).
+    CylinderInside {
+        /// A point on the axis \[m\].
+        base_m: Vec3,
+        /// Axis direction (any non-zero length).
+        axis: Vec3,
+        /// Inner radius \[m\].
+        radius_m: Real,
+    },
+}
+
+impl WallShapeSpec {
+    /// The geometry shape (direction not yet normalised).
+    pub fn to_shape(&self) -> WallShape {
+        match *self {
+            WallShapeSpec::Plane {
+                point_m,
+                inward_normal,
+            } => WallShape::Plane {
+                point: point_m,
+                normal: inward_normal,
+            },
+            WallShapeSpec::CylinderInside {
+                base_m,
+                axis,
+                radius_m,
+            } => WallShape::CylinderInside {
+                base: base_m,
+                axis,
+                radius: radius_m,
+            },
+        }
+    }
+}
+
+/// Six plane walls around an axis-aligned box, all with the same contact properties and motion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxWalls {
+    /// Lower corner \[m\].
+    pub min_m: Vec3,
+    /// Upper corner \[m\].
+    pub max_m: Vec3,
+    /// Effective modulus E* of the ball–wall contacts \[Pa\].
+    pub effective_modulus_pa: Real,
+    /// Normal-to-shear stiffness ratio of the ball–wall contacts \[-\].
+    pub stiffness_ratio: Real,
+    /// Friction coefficient of the ball–wall contacts \[-\].
+    pub friction: Real,
+    /// Normal critical-damping ratio of the ball–wall dashpot \[-\] (default 0).
+    #[serde(default)]
+    pub normal_damping_ratio: Real,
+    /// Shear critical-damping ratio of the ball–wall dashpot \[-\] (default 0).
+    #[serde(default)]
+    pub shear_damping_ratio: Real,
+    /// Motion of each of the six walls (a servo moves each along its own normal).
+    #[serde(default)]
+    pub motion: WallMotion,
+}
+
+/// Names of the six box walls, in the order they are created.
+pub const BOX_WALL_NAMES: [&str; 6] = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
+
+impl BoxWalls {
+    /// The six walls: `x_min` (normal +x through `min_m`), `x_max` (normal −x through `max_m`),
+    /// then y and z likewise.
+    pub fn expand(&self) -> Vec<WallSpec> {
+        let mut out = Vec::with_capacity(6);
+        for (k, axis) in [Vec3::X, Vec3::Y, Vec3::Z].into_iter().enumerate() {
+            for (side, (point, normal)) in [(self.min_m, axis), (self.max_m, -axis)]
+                .into_iter()
+                .enumerate()
+            {
+                out.push(WallSpec {
+                    name: BOX_WALL_NAMES[2 * k + side].to_string(),
+                    shape: WallShapeSpec::Plane {
+                        point_m: point,
+                        inward_normal: normal,
+                    },
+                    effective_modulus_pa: self.effective_modulus_pa,
+                    stiffness_ratio: self.stiffness_ratio,
+                    friction: self.friction,
+                    normal_damping_ratio: self.normal_damping_ratio,
+                    shear_damping_ratio: self.shear_damping_ratio,
+                    motion: self.motion,
+                    stress_area_m2: None,
+                });
+            }
+        }
+        out
+    }
+}
+
+/// Run control.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Largest total number of steps (a resumed run continues up to this count).
+    pub steps: u64,
+    /// Stop once the simulated time reaches this value \[s\].
+    #[serde(default)]
+    pub end_time_s: Option<Real>,
+    /// Stop (at a history sample) once the unbalanced-force ratio (mean unbalanced force over
+    /// mean contact force) is below this value \[-\] and there is at least one active contact.
+    #[serde(default)]
+    pub stop_when_unbalanced_below: Option<Real>,
+    /// With `stop_when_unbalanced_below`: also require every servo wall's stress to be within
+    /// this relative tolerance of its target, `|σ − σ_target| ≤ tol · σ_target` \[-\].
+    #[serde(default)]
+    pub stop_requires_servo_within: Option<Real>,
+    /// Simulation settings (time step, damping, gravity, neighbour search, energy tracking).
+    #[serde(default)]
+    pub settings: Settings,
+    /// Steps between rows of `history.csv` (and checks of the stop rule), ≥ 1 (default 100).
+    #[serde(default = "default_history_interval")]
+    pub history_interval_steps: u64,
+    /// Steps between `particles_{step}.vtu` frames; 0 (default): only the first and last frame.
+    #[serde(default)]
+    pub vtk_interval_steps: u64,
+    /// Steps between `checkpoint.bin` writes; 0 (default): only at the end of the run.
+    #[serde(default)]
+    pub checkpoint_interval_steps: u64,
+}
+
+fn default_history_interval() -> u64 {
+    100
+}
+
+/// Simulation settings as written in a scene; every field may be left out (the defaults are
+/// those of [`SimSettings::default`]). Converted with [`Settings::to_sim`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Settings {
+    /// Safety factor f on the critical time step (`Δt = f Δt_crit`), 0 < f ≤ 1 \[-\] (default 0.5).
+    pub timestep_factor: Real,
+    /// Fixed time step \[s\] instead of `f Δt_crit` (checked against the stable limit).
+    pub fixed_timestep_s: Option<Real>,
+    /// Run even when the time step exceeds the stable estimate (for stability studies).
+    pub allow_above_stable_limit: bool,
+    /// Local damping coefficient α, 0 ≤ α ≤ 0.99 \[-\] (default 0; 0.7 for quasi-static packing).
+    pub local_damping: Real,
+    /// Gravitational acceleration \[m/s²\] (default zero).
+    pub gravity_m_s2: Vec3,
+    /// Verlet skin of the neighbour list \[m\]; `None`: 10 % of the mean radius.
+    pub skin_m: Option<Real>,
+    /// Broad phase of the neighbour search: `ParryBvh` (default) or `CellGrid`.
+    pub broad_phase: BroadPhaseKind,
+    /// Track the energy terms (adds energy columns to `history.csv` and `summary.json`).
+    pub track_energy: bool,
+    /// Density scaling (quasi-static packing only: time loses its meaning).
+    pub density_scaling: bool,
+    /// Keep a record of every bond and flat-joint element break (the crack log).
+    pub record_cracks: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings::from_sim(&SimSettings::default())
+    }
+}
+
+impl Settings {
+    /// The scene form of `s`.
+    pub fn from_sim(s: &SimSettings) -> Self {
+        // Not exhaustive on purpose (gtm-sim may gain settings first); the test
+        // `settings_mirror_every_sim_setting` fails, naming the field, when one is missing here.
+        let SimSettings {
+            timestep_factor,
+            fixed_timestep_s,
+            allow_above_stable_limit,
+            local_damping,
+            gravity_m_s2,
+            skin_m,
+            broad_phase,
+            track_energy,
+            density_scaling,
+            record_cracks,
+            ..
+        } = s.clone();
+        Settings {
+            timestep_factor,
+            fixed_timestep_s,
+            allow_above_stable_limit,
+            local_damping,
+            gravity_m_s2,
+            skin_m,
+            broad_phase,
+            track_energy,
+            density_scaling,
+            record_cracks,
+        }
+    }
+
+    /// The simulation settings.
+    // The struct update fills settings that gtm-sim adds before this mirror knows them.
+    #[allow(clippy::needless_update)]
+    pub fn to_sim(&self) -> SimSettings {
+        let Settings {
+            timestep_factor,
+            fixed_timestep_s,
+            allow_above_stable_limit,
+            local_damping,
+            gravity_m_s2,
+            skin_m,
+            broad_phase,
+            track_energy,
+            density_scaling,
+            record_cracks,
+        } = self.clone();
+        SimSettings {
+            timestep_factor,
+            fixed_timestep_s,
+            allow_above_stable_limit,
+            local_damping,
+            gravity_m_s2,
+            skin_m,
+            broad_phase,
+            track_energy,
+            density_scaling,
+            record_cracks,
+            ..SimSettings::default()
+        }
+    }
+}
+
+/// Read and validate a scene file.
+///
+/// # Errors
+/// [`GtmError::Io`] naming the path if it cannot be read; otherwise as [`parse_scene`], with the
+/// path as the file name.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, "cannot read scene", e))?;
+    parse_scene(&text, &path.display().to_string())
+}
+
+/// Parse and validate scene text; `source` names it in errors.
+///
+/// # Errors
+/// [`GtmError::Parse`] with `source`, the 1-based line and a message with the column for
+/// malformed RON, an unknown or missing field or a value of the wrong type; then the
+/// [`GtmError::InvalidInput`] of [`Scene::validate`] naming the field.
+pub fn parse_scene(text: &str, source: &str) -> Result<Scene> {
+    let options =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let scene: Scene = options.from_str(text).map_err(|e| GtmError::Parse {
+        file: source.to_string(),
+        line: e.span.start.line,
+        message: format!("column {}: {}", e.span.start.col, e.code),
+    })?;
+    scene.validate()?;
+    Ok(scene)
+}
+
+fn require_vec_finite(field: &str, v: Vec3) -> Result<()> {
+    for (c, x) in ["x", "y", "z"].iter().zip(v.to_array()) {
+        require_finite(&format!("{field}.{c}"), x)?;
+    }
+    Ok(())
+}
+
+fn require_direction(field: &str, v: Vec3) -> Result<()> {
+    require_vec_finite(field, v)?;
+    if v.length_squared() > 0.0 && v.length_squared().is_finite() {
+        Ok(())
+    } else {
+        Err(GtmError::invalid(
+            field,
+            format!("({}, {}, {})", v.x, v.y, v.z),
+            "must be a non-zero direction",
+        ))
+    }
+}
+
+fn require_box(prefix: &str, min: Vec3, max: Vec3) -> Result<()> {
+    require_vec_finite(&format!("{prefix}.min_m"), min)?;
+    require_vec_finite(&format!("{prefix}.max_m"), max)?;
+    for (k, c) in ["x", "y", "z"].iter().enumerate() {
+        if max[k] <= min[k] {
+            return Err(GtmError::invalid(
+                format!("{prefix}.max_m.{c}"),
+                max[k],
+                format!(
+                    "must be greater than {prefix}.min_m.{c} ({}): the box needs a positive extent",
+                    min[k]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn require_contact(prefix: &str, e: Real, k: Real, mu: Real, bn: Real, bs: Real) -> Result<()> {
+    require_positive(&format!("{prefix}.effective_modulus_pa"), e)?;
+    require_positive(&format!("{prefix}.stiffness_ratio"), k)?;
+    require_non_negative(&format!("{prefix}.friction"), mu)?;
+    require_non_negative(&format!("{prefix}.normal_damping_ratio"), bn)?;
+    require_non_negative(&format!("{prefix}.shear_damping_ratio"), bs)
+}
+
+fn require_material_index(field: &str, m: usize, n: usize) -> Result<()> {
+    if m < n {
+        Ok(())
+    } else {
+        Err(GtmError::invalid(
+            field,
+            m,
+            format!(
+                "there {} only {n} material{} (indices start at 0)",
+                if n == 1 { "is" } else { "are" },
+                if n == 1 { "" } else { "s" }
+            ),
+        ))
+    }
+}
+
+impl Scene {
+    /// Every wall of the scene: the six box walls (if any), then `walls`.
+    pub fn wall_specs(&self) -> Vec<WallSpec> {
+        let mut v = self
+            .box_walls
+            .as_ref()
+            .map(BoxWalls::expand)
+            .unwrap_or_default();
+        v.extend(self.walls.iter().cloned());
+        v
+    }
+
+    /// Check every value; the error names the field (`materials[0].effective_modulus_pa`,
+    /// `walls[2].shape.inward_normal`, `run.settings.timestep_factor`, ...).
+    pub fn validate(&self) -> Result<()> {
+        if self.name.trim().is_empty() {
+            return Err(GtmError::invalid("name", "\"\"", "must not be empty"));
+        }
+        if self.materials.is_empty() {
+            return Err(GtmError::invalid(
+                "materials",
+                "[]",
+                "at least one material is needed",
+            ));
+        }
+        for (k, m) in self.materials.iter().enumerate() {
+            m.validate(&format!("materials[{k}]"))?;
+        }
+        let nm = self.materials.len();
+        match &self.particles {
+            Particles::Generate {
+                region,
+                count,
+                radius_min_m,
+                radius_max_m,
+                material,
+                initial_solid_fraction,
+            } => {
+                let Region::Box { min_m, max_m } = region;
+                require_box("particles.region", *min_m, *max_m)?;
+                if *count == 0 {
+                    return Err(GtmError::invalid(
+                        "particles.count",
+                        count,
+                        "must be at least 1",
+                    ));
+                }
+                require_positive("particles.radius_min_m", *radius_min_m)?;
+                require_positive("particles.radius_max_m", *radius_max_m)?;
+                if radius_min_m > radius_max_m {
+                    return Err(GtmError::invalid(
+                        "particles.radius_min_m",
+                        radius_min_m,
+                        format!("must not exceed particles.radius_max_m ({radius_max_m})"),
+                    ));
+                }
+                require_material_index("particles.material", *material, nm)?;
+                let f = *initial_solid_fraction;
+                if !(f.is_finite() && f > 0.0 && f <= 0.6) {
+                    return Err(GtmError::invalid(
+                        "particles.initial_solid_fraction",
+                        f,
+                        "must lie in (0, 0.6]; random insertion cannot build denser clouds (0.3-0.35 is typical), the walls compact it afterwards",
+                    ));
+                }
+            }
+            Particles::Csv { path, material } => {
+                if path.as_os_str().is_empty() {
+                    return Err(GtmError::invalid(
+                        "particles.path",
+                        "\"\"",
+                        "must name a particle CSV file (x,y,z,r in metres)",
+                    ));
+                }
+                require_material_index("particles.material", *material, nm)?;
+            }
+        }
+        if let Some(b) = &self.box_walls {
+            require_box("box_walls", b.min_m, b.max_m)?;
+            require_contact(
+                "box_walls",
+                b.effective_modulus_pa,
+                b.stiffness_ratio,
+                b.friction,
+                b.normal_damping_ratio,
+                b.shear_damping_ratio,
+            )?;
+            b.motion.validate("box_walls.motion")?;
+        }
+        let mut names: Vec<String> = if self.box_walls.is_some() {
+            BOX_WALL_NAMES.iter().map(|s| s.to_string()).collect()
+        } else {
+            Vec::new()
+        };
+        for (k, w) in self.walls.iter().enumerate() {
+            let p = format!("walls[{k}]");
+            let ok = !w.name.is_empty()
+                && w.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+            if !ok {
+                return Err(GtmError::invalid(
+                    format!("{p}.name"),
+                    format!("{:?}", w.name),
+                    "must be non-empty and use only letters, digits, `_`, `-` and `.` (it names history.csv columns)",
+                ));
+            }
+            if names.contains(&w.name) {
+                return Err(GtmError::invalid(
+                    format!("{p}.name"),
+                    format!("{:?}", w.name),
+                    "is already used by another wall (the box walls are x_min, x_max, y_min, y_max, z_min, z_max)",
+                ));
+            }
+            names.push(w.name.clone());
+            match w.shape {
+                WallShapeSpec::Plane {
+                    point_m,
+                    inward_normal,
+                } => {
+                    require_vec_finite(&format!("{p}.shape.point_m"), point_m)?;
+                    require_direction(&format!("{p}.shape.inward_normal"), inward_normal)?;
+                }
+                WallShapeSpec::CylinderInside {
+                    base_m,
+                    axis,
+                    radius_m,
+                } => {
+                    require_vec_finite(&format!("{p}.shape.base_m"), base_m)?;
+                    require_direction(&format!("{p}.shape.axis"), axis)?;
+                    require_positive(&format!("{p}.shape.radius_m"), radius_m)?;
+                }
+            }
+            require_contact(
+                &p,
+                w.effective_modulus_pa,
+                w.stiffness_ratio,
+                w.friction,
+                w.normal_damping_ratio,
+                w.shear_damping_ratio,
+            )?;
+            w.motion.validate(&format!("{p}.motion"))?;
+            if let Some(a) = w.stress_area_m2 {
+                require_positive(&format!("{p}.stress_area_m2"), a)?;
+            }
+        }
+        let r = &self.run;
+        if r.steps == 0 {
+            return Err(GtmError::invalid("run.steps", 0, "must be at least 1"));
+        }
+        if let Some(t) = r.end_time_s {
+            require_positive("run.end_time_s", t)?;
+        }
+        if let Some(u) = r.stop_when_unbalanced_below {
+            require_positive("run.stop_when_unbalanced_below", u)?;
+        }
+        if let Some(tol) = r.stop_requires_servo_within {
+            require_positive("run.stop_requires_servo_within", tol)?;
+            if r.stop_when_unbalanced_below.is_none() {
+                return Err(GtmError::invalid(
+                    "run.stop_requires_servo_within",
+                    tol,
+                    "only applies together with run.stop_when_unbalanced_below; set that too",
+                ));
+            }
+            let servo = self
+                .wall_specs()
+                .iter()
+                .any(|w| matches!(w.motion, WallMotion::Servo { .. }));
+            if !servo {
+                return Err(GtmError::invalid(
+                    "run.stop_requires_servo_within",
+                    tol,
+                    "no wall has Servo motion; remove this field or give a wall `motion: Servo(...)`",
+                ));
+            }
+        }
+        r.settings.to_sim().validate("run.settings")?;
+        if r.history_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "run.history_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The scene as run: box walls expanded into `walls`, a CSV path made absolute against
+    /// `scene_dir`. Building it gives the same simulation as building `self`.
+    pub fn resolved(&self, scene_dir: &Path) -> Scene {
+        let mut s = self.clone();
+        s.walls = self.wall_specs();
+        s.box_walls = None;
+        if let Particles::Csv { path, .. } = &mut s.particles {
+            let p = resolve_path(scene_dir, path);
+            *path = std::fs::canonicalize(&p).unwrap_or(p);
+        }
+        s
+    }
+}
+
+fn resolve_path(dir: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        dir.join(p)
+    }
+}
+
+/// Build the [`Simulation`] of a scene; `scene_dir` is the directory relative paths start from.
+///
+/// # Errors
+/// The errors of [`Scene::validate`]; of the packing (a cloud too dense for random insertion
+/// names `particles.initial_solid_fraction`); of the CSV reader (file, line and column, e.g. a
+/// NaN coordinate or a negative radius); and of [`Simulation::new`].
+pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
+    scene.validate()?;
+    let mut store = ParticleStore::new();
+    match &scene.particles {
+        Particles::Generate {
+            region: Region::Box { min_m, max_m },
+            count,
+            radius_min_m,
+            radius_max_m,
+            material,
+            initial_solid_fraction,
+        } => {
+            let spheres = random_box_packing(
+                *min_m,
+                *max_m,
+                *count,
+                *radius_min_m,
+                *radius_max_m,
+                *initial_solid_fraction,
+                scene.seed,
+            )?;
+            let rho = scene.materials[*material].density_kg_m3;
+            for (x, r) in spheres {
+                store.push(x, r, rho, *material as u32)?;
+            }
+        }
+        Particles::Csv { path, material } => {
+            let p = resolve_path(scene_dir, path);
+            let spheres = read_particles_csv(&p)?;
+            if spheres.is_empty() {
+                return Err(GtmError::invalid(
+                    "particles.path",
+                    p.display(),
+                    "the particle file has no particles (only a header)",
+                ));
+            }
+            let rho = scene.materials[*material].density_kg_m3;
+            for (x, r) in spheres {
+                store.push(x, r, rho, *material as u32)?;
+            }
+        }
+    }
+    let walls: Vec<Wall> = scene
+        .wall_specs()
+        .iter()
+        .map(|w| {
+            let mut wall = Wall::new(
+                w.name.clone(),
+                w.shape.to_shape(),
+                w.motion,
+                ContactMaterial {
+                    effective_modulus: w.effective_modulus_pa,
+                    stiffness_ratio: w.stiffness_ratio,
+                    friction: w.friction,
+                    normal_damping_ratio: w.normal_damping_ratio,
+                    shear_damping_ratio: w.shear_damping_ratio,
+                },
+            );
+            if let Some(a) = w.stress_area_m2 {
+                wall.area = WallArea::Fixed(a);
+            }
+            wall
+        })
+        .collect();
+    Simulation::new(
+        store,
+        scene.materials.clone(),
+        walls,
+        scene.run.settings.to_sim(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::TempDir;
+
+    /// A small valid scene; `{P}` is replaced by the particles block, `{W}` by extra text in
+    /// the walls list, `{R}` by extra run fields.
+    const BASE: &str = r#"Scene(
+    name: "t",
+    seed: 1,
+    materials: [(name: "m", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3)],
+    particles: {P},
+    box_walls: BoxWalls(min_m: (0, 0, 0), max_m: (0.004, 0.004, 0.004), effective_modulus_pa: 1.0e8,
+        stiffness_ratio: 1.5, friction: 0.0,
+        motion: Servo(target_stress_pa: 1.0e4, relaxation: 0.5, max_speed_m_s: 0.5)),
+    walls: [{W}],
+    run: (steps: 10, settings: (local_damping: 0.7{S}){R}),
+)
+"#;
+    const GEN: &str = "Generate(region: Box(min_m: (0, 0, 0), max_m: (0.004, 0.004, 0.004)), \
+        count: 20, radius_min_m: 2.5e-4, radius_max_m: 4.0e-4, initial_solid_fraction: 0.3)";
+
+    fn scene_text(p: &str, w: &str, r: &str) -> String {
+        BASE.replace("{P}", p)
+            .replace("{W}", w)
+            .replace("{R}", r)
+            .replace("{S}", "")
+    }
+
+    /// As [`scene_text`] with `s` appended inside `run.settings`.
+    fn with_settings(s: &str) -> String {
+        BASE.replace("{P}", GEN)
+            .replace("{W}", "")
+            .replace("{R}", "")
+            .replace("{S}", s)
+    }
+
+    fn err(text: &str) -> GtmError {
+        match parse_scene(text, "s.ron") {
+            Ok(s) => panic!("expected an error, got {s:?}"),
+            Err(e) => e,
+        }
+    }
+
+    #[test]
+    fn base_scene_parses_and_builds() {
+        let s = parse_scene(&scene_text(GEN, "", ""), "s.ron").unwrap();
+        assert_eq!(s.wall_specs().len(), 6);
+        assert_eq!(s.run.history_interval_steps, 100);
+        assert_eq!(s.run.settings.timestep_factor, 0.5);
+        let sim = build_simulation(&s, Path::new(".")).unwrap();
+        assert_eq!(sim.particles.len(), 20);
+        assert_eq!(sim.walls.len(), 6);
+        assert_eq!(sim.walls[1].name, "x_max");
+        assert_eq!(sim.walls[1].inward_normal(), Some(-Vec3::X));
+        // The resolved scene round-trips through RON and builds the same simulation.
+        let r = s.resolved(Path::new("."));
+        let text = ron::ser::to_string_pretty(&r, ron::ser::PrettyConfig::default()).unwrap();
+        let back = parse_scene(&text, "run.ron").unwrap();
+        assert_eq!(back, r);
+        let sim2 = build_simulation(&back, Path::new(".")).unwrap();
+        assert_eq!(sim2.particles.pos, sim.particles.pos);
+    }
+
+    #[test]
+    fn settings_mirror_every_sim_setting() {
+        // Every field of SimSettings must be settable from a scene: its RON must parse as
+        // `Settings` (deny_unknown_fields names a missing field) and convert back unchanged.
+        let sim = SimSettings {
+            timestep_factor: 0.25,
+            fixed_timestep_s: Some(1e-7),
+            local_damping: 0.7,
+            track_energy: true,
+            ..SimSettings::default()
+        };
+        let text = ron::to_string(&sim).unwrap();
+        let s: Settings = ron::from_str(&text)
+            .unwrap_or_else(|e| panic!("scene Settings lacks a SimSettings field: {e}\n{text}"));
+        assert_eq!(s.to_sim(), sim);
+        assert_eq!(Settings::from_sim(&sim), s);
+    }
+
+    #[test]
+    fn options_may_be_written_plain_or_with_some() {
+        for v in ["1e-5", "Some(1e-5)"] {
+            let s = parse_scene(
+                &scene_text(GEN, "", &format!(", stop_when_unbalanced_below: {v}")),
+                "s",
+            )
+            .unwrap();
+            assert_eq!(s.run.stop_when_unbalanced_below, Some(1e-5));
+        }
+    }
+
+    #[test]
+    fn malformed_ron_gives_the_line() {
+        let text = scene_text(GEN, "", "").replace("seed: 1,", "seed: 1,,");
+        match err(&text) {
+            GtmError::Parse {
+                file,
+                line,
+                message,
+            } => {
+                assert_eq!(file, "s.ron");
+                assert_eq!(line, 3, "{message}");
+                assert!(message.contains("column"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // Unclosed: the error is at the end.
+        assert!(matches!(err("Scene(name: \"x\""), GtmError::Parse { .. }));
+        assert!(matches!(err(""), GtmError::Parse { .. }));
+    }
+
+    #[test]
+    fn unknown_field_names_the_field_and_line() {
+        // In a struct.
+        let text = scene_text(GEN, "", "").replace("friction: 0.3)", "friction: 0.3, fricton: 1)");
+        match err(&text) {
+            GtmError::Parse { line, message, .. } => {
+                assert_eq!(line, 4);
+                assert!(message.contains("fricton"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // In an enum struct variant.
+        let text = scene_text(&GEN.replace("count:", "cuont: 3, count:"), "", "");
+        let m = err(&text).to_string();
+        assert!(m.contains("cuont") && m.starts_with("s.ron:5:"), "{m}");
+        // In the settings (all-default struct) and in the wall motion.
+        let m = err(&with_settings(", timestep: 1")).to_string();
+        assert!(
+            m.contains("timestep") && m.contains("Settings") && m.starts_with("s.ron:10:"),
+            "{m}"
+        );
+        let text = scene_text(GEN, "", "").replace("relaxation: 0.5", "relaxaton: 0.5");
+        let m = err(&text).to_string();
+        assert!(m.contains("relaxaton"), "{m}");
+        // A missing field is named too.
+        let text = scene_text(GEN, "", "").replace("seed: 1,", "");
+        let m = err(&text).to_string();
+        assert!(m.contains("seed"), "{m}");
+    }
+
+    #[test]
+    fn bad_values_name_the_field() {
+        let cases: Vec<(String, &str)> = vec![
+            (
+                scene_text(&GEN.replace("radius_min_m: 2.5e-4", "radius_min_m: -2.5e-4"), "", ""),
+                "particles.radius_min_m",
+            ),
+            (
+                scene_text(GEN, "", "").replace("effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3", "effective_modulus_pa: -1.0e8, stiffness_ratio: 1.5, friction: 0.3"),
+                "materials[0].effective_modulus_pa",
+            ),
+            (
+                scene_text(GEN, "", "").replace("effective_modulus_pa: 1.0e8,\n", "effective_modulus_pa: 0.0,\n"),
+                "box_walls.effective_modulus_pa",
+            ),
+            (
+                scene_text(&GEN.replace("count: 20", "count: 0"), "", ""),
+                "particles.count",
+            ),
+            (
+                scene_text(&GEN.replace("count: 20", "count: 20, material: 3"), "", ""),
+                "particles.material",
+            ),
+            (
+                with_settings(", timestep_factor: 2.0"),
+                "run.settings.timestep_factor",
+            ),
+            (
+                scene_text(GEN, "(name: \"lid\", shape: Plane(point_m: (0,0,1), inward_normal: (0,0,0)), effective_modulus_pa: 1e9, stiffness_ratio: 1.5, friction: 0.0)", ""),
+                "walls[0].shape.inward_normal",
+            ),
+            (
+                scene_text(GEN, "(name: \"x_min\", shape: Plane(point_m: (0,0,1), inward_normal: (0,0,1)), effective_modulus_pa: 1e9, stiffness_ratio: 1.5, friction: 0.0)", ""),
+                "walls[0].name",
+            ),
+            (
+                scene_text(GEN, "(name: \"c\", shape: CylinderInside(base_m: (0,0,0), axis: (0,0,1), radius_m: -1), effective_modulus_pa: 1e9, stiffness_ratio: 1.5, friction: 0.0)", ""),
+                "walls[0].shape.radius_m",
+            ),
+            (
+                scene_text(GEN, "", "").replace("target_stress_pa: 1.0e4", "target_stress_pa: -1.0e4"),
+                "box_walls.motion.target_stress_pa",
+            ),
+            (
+                scene_text(GEN, "", ", stop_requires_servo_within: 0.01"),
+                "run.stop_requires_servo_within",
+            ),
+            (
+                scene_text(GEN, "", "").replace("steps: 10", "steps: 0"),
+                "run.steps",
+            ),
+            (
+                scene_text(&GEN.replace("initial_solid_fraction: 0.3", "initial_solid_fraction: 0.7"), "", ""),
+                "particles.initial_solid_fraction",
+            ),
+            (
+                scene_text(&GEN.replace("max_m: (0.004, 0.004, 0.004)), count", "max_m: (0.004, 0.0, 0.004)), count"), "", ""),
+                "particles.region.max_m.y",
+            ),
+            (
+                with_settings(", gravity_m_s2: (0, 0, NaN)"),
+                "run.settings.gravity_m_s2.z",
+            ),
+        ];
+        for (text, field) in cases {
+            let e = err(&text);
+            assert!(matches!(e, GtmError::InvalidInput { .. }), "{field}: {e:?}");
+            let m = e.to_string();
+            assert!(m.contains(field), "expected `{field}` in: {m}");
+        }
+    }
+
+    #[test]
+    fn csv_particles_and_their_errors() {
+        let t = TempDir::new("scene_csv");
+        std::fs::write(
+            t.path().join("pack.csv"),
+            "x,y,z,r\n0.001,0.001,0.001,3e-4\n0.002,0.002,0.002,3e-4\n",
+        )
+        .unwrap();
+        let text = scene_text("Csv(path: \"pack.csv\")", "", "");
+        let s = parse_scene(&text, "s").unwrap();
+        let sim = build_simulation(&s, t.path()).unwrap();
+        assert_eq!(sim.particles.len(), 2);
+        assert!((sim.particles.density(1) - 2650.0).abs() < 1e-9);
+        // The resolved path is absolute and still builds.
+        let r = s.resolved(t.path());
+        match &r.particles {
+            Particles::Csv { path, .. } => assert!(path.is_absolute()),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            build_simulation(&r, Path::new("/"))
+                .unwrap()
+                .particles
+                .len(),
+            2
+        );
+
+        std::fs::write(
+            t.path().join("nan.csv"),
+            "x,y,z,r\n0.001,0.001,0.001,3e-4\n0.002,NaN,0.002,3e-4\n",
+        )
+        .unwrap();
+        let s = parse_scene(&scene_text("Csv(path: \"nan.csv\")", "", ""), "s").unwrap();
+        match build_simulation(&s, t.path()).unwrap_err() {
+            GtmError::Parse {
+                file,
+                line,
+                message,
+            } => {
+                assert!(file.ends_with("nan.csv"), "{file}");
+                assert_eq!(line, 3);
+                assert!(message.contains('y'), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        std::fs::write(t.path().join("neg.csv"), "x,y,z,r\n0,0,0,-1e-4\n").unwrap();
+        let s = parse_scene(&scene_text("Csv(path: \"neg.csv\")", "", ""), "s").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(m.contains("neg.csv:2:"), "{m}");
+        let s = parse_scene(&scene_text("Csv(path: \"missing.csv\")", "", ""), "s").unwrap();
+        let e = build_simulation(&s, t.path()).unwrap_err();
+        assert!(matches!(e, GtmError::Io { .. }), "{e:?}");
+        assert!(e.to_string().contains("missing.csv"), "{e}");
+    }
+
+    #[test]
+    fn garbage_never_panics() {
+        let good = scene_text(GEN, "", "");
+        // Every prefix of a valid scene, and a few byte substitutions: errors, never a panic.
+        for n in (0..good.len()).step_by(7) {
+            if good.is_char_boundary(n) {
+                let _ = parse_scene(&good[..n], "s");
+            }
+        }
+        for (a, b) in [("(", "["), (":", "="), ("0.3", "\"x\""), ("2650.0", "-inf")] {
+            let _ = parse_scene(&good.replacen(a, b, 1), "s");
+        }
+    }
+}
