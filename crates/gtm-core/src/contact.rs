@@ -312,7 +312,10 @@ mod tests {
     fn small_angle_sin_cos_is_exact() {
         for phi in [0.0, 1e-9, -3e-7, 2e-5, 9.99e-4, -9.99e-4, 1e-3, 0.3] {
             let (s, c) = small_angle_sin_cos(phi);
-            assert!((s - phi.sin()).abs() <= 2e-16 * phi.abs().max(1e-300), "{phi}");
+            assert!(
+                (s - phi.sin()).abs() <= 2e-16 * phi.abs().max(1e-300),
+                "{phi}"
+            );
             assert!((c - phi.cos()).abs() <= 2.3e-16, "{phi}");
         }
     }

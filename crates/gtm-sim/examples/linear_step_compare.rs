@@ -16,9 +16,17 @@ fn main() {
     let n = 36_500;
     let size = Vec3::new(25.0, 25.0, 50.0) * mm;
     let mut rng = rng_from_seed(42);
-    let radius: Vec<f64> = (0..n).map(|_| rng.random_range(0.35 * mm..=0.58 * mm)).collect();
+    let radius: Vec<f64> = (0..n)
+        .map(|_| rng.random_range(0.35 * mm..=0.58 * mm))
+        .collect();
     let mut pos: Vec<Vec3> = (0..n)
-        .map(|_| Vec3::new(rng.random_range(0.0..size.x), rng.random_range(0.0..size.y), rng.random_range(0.0..size.z)))
+        .map(|_| {
+            Vec3::new(
+                rng.random_range(0.0..size.x),
+                rng.random_range(0.0..size.y),
+                rng.random_range(0.0..size.z),
+            )
+        })
         .collect();
     let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 0.0);
     for _ in 0..150 {
@@ -45,16 +53,44 @@ fn main() {
     }
     let perm = gtm_geom::space_filling_order(&p.pos, 1.21 * mm);
     p.permute(&perm);
-    let mat = Material { name: "g".into(), density_kg_m3: 2650.0, effective_modulus_pa: 58e9, stiffness_ratio: 1.0, friction: 0.6, normal_damping_ratio: 0.0, shear_damping_ratio: 0.0 };
+    let mat = Material {
+        name: "g".into(),
+        density_kg_m3: 2650.0,
+        effective_modulus_pa: 58e9,
+        stiffness_ratio: 1.0,
+        friction: 0.6,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
     let wm = ContactMaterial::of(&mat);
     let mut walls = Vec::new();
     for k in 0..3 {
         let mut nrm = Vec3::ZERO;
         nrm[k] = 1.0;
-        walls.push(Wall::new(format!("lo{k}"), WallShape::Plane { point: Vec3::ZERO, normal: nrm }, WallMotion::Fixed, wm));
-        walls.push(Wall::new(format!("hi{k}"), WallShape::Plane { point: size, normal: -nrm }, WallMotion::Fixed, wm));
+        walls.push(Wall::new(
+            format!("lo{k}"),
+            WallShape::Plane {
+                point: Vec3::ZERO,
+                normal: nrm,
+            },
+            WallMotion::Fixed,
+            wm,
+        ));
+        walls.push(Wall::new(
+            format!("hi{k}"),
+            WallShape::Plane {
+                point: size,
+                normal: -nrm,
+            },
+            WallMotion::Fixed,
+            wm,
+        ));
     }
-    let settings = SimSettings { local_damping: 0.7, skin_m: Some(0.05 * mm), ..Default::default() };
+    let settings = SimSettings {
+        local_damping: 0.7,
+        skin_m: Some(0.05 * mm),
+        ..Default::default()
+    };
     let mut sim = Simulation::new(p, vec![mat], walls, settings).unwrap();
     sim.run(20).unwrap();
     let mut times = Vec::new();
@@ -64,5 +100,8 @@ fn main() {
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    println!("median step {:.3} ms, p10 {:.3} ms, rebuilds {}", times[100], times[20], sim.rebuilds);
+    println!(
+        "median step {:.3} ms, p10 {:.3} ms, rebuilds {}",
+        times[100], times[20], sim.rebuilds
+    );
 }

@@ -10,9 +10,19 @@ use std::time::Instant;
 fn main() {
     let mm = 1e-3;
     let t = Instant::now();
-    let np: usize = std::env::var("NP").ok().and_then(|s| s.parse().ok()).unwrap_or(36_500);
+    let np: usize = std::env::var("NP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(36_500);
     let scale = (np as f64 / 36_500.0).cbrt();
-    let (pos, rad) = relaxed_box_packing(np, Vec3::new(25.0, 25.0, 50.0) * mm * scale, 0.35 * mm, 0.58 * mm, 42, 150);
+    let (pos, rad) = relaxed_box_packing(
+        np,
+        Vec3::new(25.0, 25.0, 50.0) * mm * scale,
+        0.35 * mm,
+        0.58 * mm,
+        42,
+        150,
+    );
     eprintln!("packing {:.2} s", t.elapsed().as_secs_f64());
     let mut p = ParticleStore::new();
     for (x, r) in pos.iter().zip(&rad) {
@@ -23,17 +33,50 @@ fn main() {
         p.permute(&perm);
         eprintln!("morton order");
     }
-    let mat = Material { name: "g".into(), density_kg_m3: 2650.0, effective_modulus_pa: 58e9, stiffness_ratio: 1.0, friction: 0.6, normal_damping_ratio: 0.0, shear_damping_ratio: 0.0 };
-    let settings = SimSettings { local_damping: 0.7, skin_m: Some(0.05 * mm), ..Default::default() };
+    let mat = Material {
+        name: "g".into(),
+        density_kg_m3: 2650.0,
+        effective_modulus_pa: 58e9,
+        stiffness_ratio: 1.0,
+        friction: 0.6,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let settings = SimSettings {
+        local_damping: 0.7,
+        skin_m: Some(0.05 * mm),
+        ..Default::default()
+    };
     let t = Instant::now();
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-    eprintln!("new {:.3} s, {} candidates", t.elapsed().as_secs_f64(), sim.linear_contacts().len());
-    let n: usize = std::env::var("N").ok().and_then(|s| s.parse().ok()).unwrap_or(50);
+    eprintln!(
+        "new {:.3} s, {} candidates",
+        t.elapsed().as_secs_f64(),
+        sim.linear_contacts().len()
+    );
+    let n: usize = std::env::var("N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(50);
     let t = Instant::now();
-    for _ in 0..n { sim.compute_forces().unwrap(); }
-    eprintln!("compute_forces {:.3} ms", t.elapsed().as_secs_f64() * 1e3 / n as f64);
-    let steps: usize = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(n);
+    for _ in 0..n {
+        sim.compute_forces().unwrap();
+    }
+    eprintln!(
+        "compute_forces {:.3} ms",
+        t.elapsed().as_secs_f64() * 1e3 / n as f64
+    );
+    let steps: usize = std::env::var("STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(n);
     let t = Instant::now();
-    for _ in 0..steps { sim.step().unwrap(); }
-    eprintln!("step {:.3} ms, rebuilds {}", t.elapsed().as_secs_f64() * 1e3 / n as f64, sim.rebuilds);
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    eprintln!(
+        "step {:.3} ms, rebuilds {}",
+        t.elapsed().as_secs_f64() * 1e3 / n as f64,
+        sim.rebuilds
+    );
 }

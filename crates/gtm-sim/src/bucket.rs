@@ -151,7 +151,11 @@ impl PieceSource for Balls<'_> {
         let (i, j) = (pair[0] as usize, pair[1] as usize);
         let d = p.pos[j] - p.pos[i];
         let dist = d.length();
-        let n = if dist > 0.0 { d * (1.0 / dist) } else { Vec3::Z };
+        let n = if dist > 0.0 {
+            d * (1.0 / dist)
+        } else {
+            Vec3::Z
+        };
         (dist - p.radius[i] - p.radius[j], n)
     }
 
@@ -195,7 +199,9 @@ impl PieceSource for BallsAndWalls<'_> {
     fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3) {
         let i = pair[0] as usize;
         let w = &self.walls[pair[1] as usize];
-        let g = w.shape.geometry(self.particles.pos[i], self.particles.radius[i]);
+        let g = w
+            .shape
+            .geometry(self.particles.pos[i], self.particles.radius[i]);
         (g.gap, g.normal)
     }
 

@@ -77,6 +77,8 @@ mod tests {
         assert!(worst(&p1, &r1) < 0.5 * worst(&p0, &r0));
         let (p2, _) = relaxed_box_packing(400, size, 0.3e-3, 0.4e-3, 1, 50);
         assert_eq!(p1, p2);
-        assert!(p1.iter().all(|x| x.cmpge(Vec3::ZERO).all() && x.cmple(size).all()));
+        assert!(p1
+            .iter()
+            .all(|x| x.cmpge(Vec3::ZERO).all() && x.cmple(size).all()));
     }
 }

@@ -69,8 +69,7 @@ impl Simulation {
         let mut rng = rng_stream(seed, 0x5CA7_7E12);
         self.for_each_bond_strength(|_law: BondLaw, _c, st| {
             st.tensile = truncated_normal(&mut rng, st.tensile, s.tensile_cv, s.truncate_sigmas);
-            st.cohesion =
-                truncated_normal(&mut rng, st.cohesion, s.cohesion_cv, s.truncate_sigmas);
+            st.cohesion = truncated_normal(&mut rng, st.cohesion, s.cohesion_cv, s.truncate_sigmas);
         });
         Ok(())
     }
@@ -93,7 +92,10 @@ mod tests {
         assert!((mean - 10.0).abs() < 0.01, "{mean}");
         // Variance of a normal truncated at ±2σ: σ²(1 − 2·2φ(2)/(2Φ(2) − 1)) = 0.7737 σ².
         let expected = 0.7737 * 4.0;
-        assert!((var - expected).abs() < 0.02 * expected, "{var} vs {expected}");
+        assert!(
+            (var - expected).abs() < 0.02 * expected,
+            "{var} vs {expected}"
+        );
         assert!(v.iter().all(|&x| (6.0..=14.0).contains(&x)));
         // A wide scatter never gives a non-positive strength.
         let w: Vec<Real> = (0..10_000)
