@@ -98,6 +98,23 @@ pub fn leapfrog(
     s: &MotionSettings,
     step: u64,
 ) -> Result<StepEnergy> {
+    leapfrog_with(p, inv_mass, inv_inertia, s, step, &mut Vec::new())
+}
+
+/// Per-chunk partial results of [`leapfrog_with`], kept by the caller so that a step allocates
+/// nothing.
+pub type ChunkResults = Vec<(StepEnergy, Option<usize>)>;
+
+/// [`leapfrog`] with a caller-owned buffer for the per-chunk partial sums (no allocation once the
+/// buffer has grown to the chunk count).
+pub fn leapfrog_with(
+    p: &mut ParticleStore,
+    inv_mass: &[Real],
+    inv_inertia: &[Real],
+    s: &MotionSettings,
+    step: u64,
+    results: &mut ChunkResults,
+) -> Result<StepEnergy> {
     let n = p.len();
     assert!(
         inv_mass.len() == n && inv_inertia.len() == n,
@@ -114,8 +131,7 @@ pub fn leapfrog(
     let torque = &p.torque;
     let motion = &p.motion;
     let radius = &p.radius;
-    let results: Vec<(StepEnergy, Option<usize>)> = p
-        .pos
+    p.pos
         .par_chunks_mut(CHUNK)
         .zip(p.vel.par_chunks_mut(CHUNK))
         .zip(p.omega.par_chunks_mut(CHUNK))
@@ -177,9 +193,9 @@ pub fn leapfrog(
             }
             (e, bad)
         })
-        .collect();
+        .collect_into_vec(results);
     let mut total = StepEnergy::default();
-    for (e, bad) in results {
+    for &(e, bad) in results.iter() {
         if let Some(i) = bad {
             return Err(GtmError::Unstable {
                 step,

@@ -234,6 +234,10 @@ impl PieceSource for BallsAndWalls<'_> {
     }
 }
 
+/// Per-chunk partial results of a force pass, kept between steps so that a pass allocates
+/// nothing (the break vectors stay empty unless something breaks).
+pub(crate) type ChunkSums = Vec<(BucketSums, Vec<TaggedBreak>)>;
+
 /// The force pass over one bucket. `ALWAYS`: run the law even when the pieces are apart (bonded
 /// laws); otherwise a contact with positive gap is reset and skipped (frictional contacts).
 /// Returns the sums; break events are appended to `breaks` in contact order.
@@ -244,10 +248,10 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
     track_energy: bool,
     out: &mut [ContactOut],
     breaks: &mut Vec<TaggedBreak>,
+    results: &mut ChunkSums,
 ) -> BucketSums {
     debug_assert_eq!(out.len(), b.len());
-    let results: Vec<(BucketSums, Vec<TaggedBreak>)> = b
-        .state
+    b.state
         .par_chunks_mut(CHUNK)
         .zip(b.frame.par_chunks_mut(CHUNK))
         .zip(out.par_chunks_mut(CHUNK))
@@ -312,11 +316,11 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
             }
             (sums, tagged)
         })
-        .collect();
+        .collect_into_vec(results);
     let mut total = BucketSums::default();
-    for (s, t) in results {
-        total = total.add(s);
-        breaks.extend(t);
+    for (s, t) in results.iter_mut() {
+        total = total.add(*s);
+        breaks.append(t);
     }
     total
 }

@@ -6,7 +6,7 @@
 //! → observers. The result is bit-identical for any thread count.
 
 use crate::bucket::{
-    force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ContactOut, TaggedBreak,
+    force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ChunkSums, ContactOut, TaggedBreak,
 };
 use crate::cracks::{BondLaw, BreakCounts, CrackRecord};
 use crate::energy::EnergyLedger;
@@ -23,7 +23,7 @@ use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
 use gtm_geom::walls::{wall_candidates, WallShape};
 use gtm_integrate::wall::{servo_speed, WallMotion};
-use gtm_integrate::{critical_timestep, density_scaling, leapfrog, MotionSettings, CHUNK};
+use gtm_integrate::{critical_timestep, density_scaling, leapfrog_with, MotionSettings, CHUNK};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -161,7 +161,11 @@ struct Scratch {
     inv_mass: Vec<Real>,
     inv_inertia: Vec<Real>,
     breaks: Vec<TaggedBreak>,
+    pb_breaks: Vec<TaggedBreak>,
+    chunk_sums: ChunkSums,
+    chunk_energy: gtm_integrate::ChunkResults,
     wall_cands: Vec<u32>,
+    wall_velocities: Vec<(Vec3, Real)>,
     valid: bool,
 }
 
@@ -664,6 +668,7 @@ impl Simulation {
             track,
             out_lin,
             &mut s.breaks,
+            &mut s.chunk_sums,
         );
         let ws = force_pass::<Linear, _, false>(
             &mut self.wall_linear,
@@ -675,9 +680,11 @@ impl Simulation {
             track,
             out_wall,
             &mut s.breaks,
+            &mut s.chunk_sums,
         );
         sums = add_sums(sums, ws);
-        let mut pb_breaks = Vec::new();
+        let mut pb_breaks = std::mem::take(&mut s.pb_breaks);
+        pb_breaks.clear();
         if !self.pbond.is_empty() {
             let bs = force_pass::<ParallelBond, _, true>(
                 &mut self.pbond,
@@ -686,6 +693,7 @@ impl Simulation {
                 track,
                 out_pb,
                 &mut pb_breaks,
+                &mut s.chunk_sums,
             );
             sums = add_sums(sums, bs);
         }
@@ -697,6 +705,7 @@ impl Simulation {
                 track,
                 out_fj,
                 &mut s.breaks,
+                &mut s.chunk_sums,
             );
             sums = add_sums(sums, bs);
         }
@@ -712,6 +721,7 @@ impl Simulation {
         self.record_breaks(BondLaw::ParallelBond, &pb_breaks);
         self.record_breaks(BondLaw::FlatJoint, &fj_breaks);
         self.scratch.breaks = fj_breaks;
+        self.scratch.pb_breaks = pb_breaks;
         Ok(sums)
     }
 
@@ -722,14 +732,11 @@ impl Simulation {
         let track = self.settings.track_energy;
         // Walls: forces, stresses, servo.
         self.measure_walls();
-        let old_wall_v: Vec<(Vec3, Real)> = if track {
-            self.walls
-                .iter()
-                .map(|w| (w.velocity, w.radial_velocity))
-                .collect()
-        } else {
-            Vec::new()
-        };
+        let mut old_wall_v = std::mem::take(&mut self.scratch.wall_velocities);
+        old_wall_v.clear();
+        if track {
+            old_wall_v.extend(self.walls.iter().map(|w| (w.velocity, w.radial_velocity)));
+        }
         self.servo(dt);
         // Law of motion.
         let ms = MotionSettings {
@@ -738,18 +745,19 @@ impl Simulation {
             gravity: self.settings.gravity_m_s2,
             track_energy: track,
         };
-        let e = leapfrog(
+        let e = leapfrog_with(
             &mut self.particles,
             &self.scratch.inv_mass,
             &self.scratch.inv_inertia,
             &ms,
             self.step,
+            &mut self.scratch.chunk_energy,
         )?;
         // Energy.
         if track {
             let mut wall_work = 0.0;
             let mut wall_corr = 0.0;
-            for (w, (v0, r0)) in self.walls.iter_mut().zip(old_wall_v) {
+            for (w, &(v0, r0)) in self.walls.iter_mut().zip(old_wall_v.iter()) {
                 let vbar = 0.5 * (v0 + w.velocity);
                 let rbar = 0.5 * (r0 + w.radial_velocity);
                 let pw = w.force.dot(vbar) + radial_power(w, rbar);
@@ -775,6 +783,7 @@ impl Simulation {
                 led.wall_work += wall_work;
             }
         }
+        self.scratch.wall_velocities = old_wall_v;
         for w in self.walls.iter_mut() {
             w.advance(dt);
         }
