@@ -1,0 +1,430 @@
+//! `gtm-texture`: specimen genesis and the grain texture model (GTM) of Zhao et al. (2021).
+//!
+//! * [`rock`]: rock files (RON, units in field names) → [`Rock`] in SI, validated.
+//! * [`genesis`]: [`pack`], a dense frictionless packing at the isotropic stress without floaters.
+//! * [`texture`]: seeds, ellipsoid masks, growth, contact classes, bonds.
+//! * [`mix`]: grain-boundary properties, Eq. 7–8 (corrected).
+//! * [`stats`]: [`SpecimenStats`] and the Jacobi eigen solver.
+//!
+//! [`generate`] = [`pack`] + [`apply_texture`]. Nothing here does I/O or prints.
+
+#![allow(clippy::needless_range_loop)] // index-heavy numerical loops read better as written
+
+pub mod genesis;
+pub mod mix;
+pub mod rock;
+pub mod stats;
+pub mod texture;
+
+pub use genesis::{pack, PackedSpecimen, Vessel};
+pub use rock::Rock;
+pub use stats::SpecimenStats;
+pub use texture::{ClassKind, ContactClass};
+
+use gtm_core::material::Material;
+use gtm_core::particles::ParticleStore;
+use gtm_core::{GtmError, Real, Result};
+use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
+use gtm_sim::{SimSettings, Simulation};
+use rock::GrainShape;
+use serde::{Deserialize, Serialize};
+use stats::{axis_angles_deg, cluster_shape, mean_axis, ClassShare, MineralStats};
+use std::f64::consts::PI;
+use texture::{contact_classes, grow, mask, place_seeds, NO_GRAIN};
+
+/// Version of the genesis/texture algorithms, part of the cache key.
+pub const ALGORITHM_VERSION: u32 = 1;
+
+/// What specimen to build.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SpecimenSpec {
+    /// Vessel / specimen shape.
+    pub vessel: Vessel,
+    /// Aspect ratio for every mineral (overrides the rock file).
+    pub aspect_ratio: Option<Real>,
+    /// Dip direction θz for every mineral \[rad\] (overrides the rock file).
+    pub dip_direction_rad: Option<Real>,
+    /// Dip angle θy for every mineral \[rad\] (overrides the rock file).
+    pub dip_angle_rad: Option<Real>,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+impl SpecimenSpec {
+    /// A spec with the rock file's grain shape.
+    pub fn new(vessel: Vessel, seed: u64) -> Self {
+        SpecimenSpec {
+            vessel,
+            aspect_ratio: None,
+            dip_direction_rad: None,
+            dip_angle_rad: None,
+            seed,
+        }
+    }
+
+    /// Grain shape of mineral `m`: the spec's overrides on top of the rock's shape.
+    pub fn shape_of(&self, rock: &Rock, m: usize) -> GrainShape {
+        let mut s = rock.shape_of(m);
+        if let Some(a) = self.aspect_ratio {
+            s.aspect_ratio = a;
+        }
+        if let Some(a) = self.dip_direction_rad {
+            s.dip_direction = a;
+        }
+        if let Some(a) = self.dip_angle_rad {
+            s.dip_angle = a;
+        }
+        s
+    }
+}
+
+/// A finished specimen.
+#[derive(Debug, Clone)]
+pub struct Specimen {
+    /// The bonded simulation (no walls; mineral materials; `mineral`, `grain` set per particle).
+    pub sim: Simulation,
+    /// Statistics.
+    pub stats: SpecimenStats,
+    /// Contact classes (index = tag).
+    pub classes: Vec<ContactClass>,
+    /// Grain seeds (index = grain id).
+    pub seeds: Vec<texture::Seed>,
+}
+
+/// FNV-1a 64-bit hash: `h = 0xcbf29ce484222325; h = (h ⊕ byte) · 0x100000001b3` per byte.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Cache key of a whole specimen: FNV-1a over the RON serialisation of
+/// `(ALGORITHM_VERSION, rock, spec)`.
+pub fn cache_key(rock: &Rock, spec: &SpecimenSpec) -> u64 {
+    let s = ron::to_string(&(ALGORITHM_VERSION, rock, spec)).unwrap_or_default();
+    fnv1a64(s.as_bytes())
+}
+
+/// Cache key of the packing alone ([`pack`] inputs): FNV-1a over the RON serialisation of
+/// `(ALGORITHM_VERSION, rock.packing, vessel, seed)`.
+pub fn pack_cache_key(rock: &Rock, vessel: &Vessel, seed: u64) -> u64 {
+    let s = ron::to_string(&(ALGORITHM_VERSION, &rock.packing, vessel, seed)).unwrap_or_default();
+    fnv1a64(s.as_bytes())
+}
+
+/// Pack ([`pack`]) and texture ([`apply_texture`]) a specimen.
+pub fn generate(
+    rock: &Rock,
+    spec: &SpecimenSpec,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Specimen> {
+    let packed = pack(rock, &spec.vessel, spec.seed, progress)?;
+    apply_texture(rock, &packed, spec, progress)
+}
+
+/// Touching pairs (gap ≤ 0), sorted, as install_bonds(0.0, …) sees them.
+fn touching_pairs(p: &ParticleStore) -> Vec<[u32; 2]> {
+    let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 0.0);
+    nl.rebuild(&p.pos, &p.radius);
+    let mut v: Vec<[u32; 2]> = nl
+        .candidates()
+        .iter()
+        .copied()
+        .filter(|&[i, j]| {
+            let (i, j) = (i as usize, j as usize);
+            (p.pos[j] - p.pos[i]).length() - p.radius[i] - p.radius[j] <= 0.0
+        })
+        .collect();
+    v.sort_unstable();
+    v
+}
+
+/// Texture a packed specimen (grain-texture.md steps 1, 3–7). The geometry is `packed.vessel`;
+/// of `spec` only the grain-shape overrides and the seed are used:
+///
+/// 1. seeds ([`texture::place_seeds`]) → masks ([`texture::mask`]) → growth ([`texture::grow`]);
+///    the achieved fractions (by particle volume) are measured and, while some mineral is more
+///    than 0.5 percentage points off, the per-mineral seed-volume weights are corrected by
+///    `w_m ← w_m · target_m / achieved_m` (renormalised) and the seeds are redrawn with the same
+///    seed, up to 8 times; the best try (smallest largest deviation) is kept. Deterministic.
+/// 2. every particle gets its mineral's density and material (`E_c`, `k_c`, μ_c for frictional
+///    contacts that form later), `mineral` and `grain`;
+/// 3. `Simulation::install_bonds(0.0, …)`: flat joints inside grains, parallel bonds (β̄ = 0,
+///    mixed properties) on boundaries, the class tag on each contact;
+/// 4. statistics.
+pub fn apply_texture(
+    rock: &Rock,
+    packed: &PackedSpecimen,
+    spec: &SpecimenSpec,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Specimen> {
+    let t0 = std::time::Instant::now();
+    rock.validate()?;
+    let s = rock.minerals.len();
+    let shapes: Vec<GrainShape> = (0..s).map(|m| spec.shape_of(rock, m)).collect();
+    for (m, sh) in shapes.iter().enumerate() {
+        let prefix = if spec.aspect_ratio.is_some()
+            || spec.dip_angle_rad.is_some()
+            || spec.dip_direction_rad.is_some()
+        {
+            "spec".to_string()
+        } else {
+            format!("minerals[{m}].grain_shape")
+        };
+        sh.validate(&prefix)?;
+    }
+    let p0 = &packed.particles;
+    let n = p0.len();
+    let pairs = touching_pairs(p0);
+    let vol: Vec<Real> = p0
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * PI * r.powi(3))
+        .collect();
+    let vtot: Real = vol.iter().sum();
+    let target: Vec<Real> = rock.minerals.iter().map(|m| m.volume_fraction).collect();
+    let mut weights = target.clone();
+    let mut best: Option<(Real, Vec<texture::Seed>, Vec<u32>, usize)> = None;
+    for it in 0..8 {
+        progress("texture", it as f64 / 8.0);
+        let seeds = place_seeds(rock, &packed.vessel, &shapes, &weights, spec.seed)?;
+        if seeds.is_empty() {
+            return Err(GtmError::invalid(
+                "minerals",
+                s,
+                "no grain seed could be placed",
+            ));
+        }
+        let mut grain = mask(&seeds, &p0.pos);
+        let rounds = grow(&mut grain, &pairs, &seeds, &p0.pos);
+        let mut frac = vec![0.0; s];
+        for i in 0..n {
+            frac[seeds[grain[i] as usize].mineral as usize] += vol[i] / vtot;
+        }
+        let dev = (0..s)
+            .map(|m| (frac[m] - target[m]).abs())
+            .fold(0.0, Real::max);
+        if best.as_ref().is_none_or(|b| dev < b.0) {
+            best = Some((dev, seeds, grain, rounds));
+        }
+        if dev < 0.005 {
+            break;
+        }
+        for m in 0..s {
+            weights[m] *= target[m] / frac[m].max(1e-3);
+        }
+        let ws: Real = weights.iter().sum();
+        weights.iter_mut().for_each(|w| *w /= ws);
+    }
+    let (_, seeds, grain, rounds) = best.expect("at least one try");
+    debug_assert!(grain.iter().all(|&g| g != NO_GRAIN));
+    // Particles with mineral densities and materials.
+    let mut ps = ParticleStore::new();
+    for i in 0..n {
+        let m = seeds[grain[i] as usize].mineral;
+        ps.push(
+            p0.pos[i],
+            p0.radius[i],
+            rock.minerals[m as usize].density,
+            m,
+        )?;
+        ps.mineral[i] = m;
+        ps.grain[i] = grain[i];
+    }
+    let materials: Vec<Material> = rock
+        .minerals
+        .iter()
+        .map(|m| Material {
+            name: m.name.clone(),
+            density_kg_m3: m.density,
+            effective_modulus_pa: m.micro.contact_modulus,
+            stiffness_ratio: m.micro.contact_kratio,
+            friction: m.micro.friction,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        })
+        .collect();
+    let settings = SimSettings {
+        local_damping: 0.7,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(ps, materials, vec![], settings)?;
+    let classes = contact_classes(rock);
+    progress("bonds", 0.9);
+    let mut err: Option<GtmError> = None;
+    {
+        let p = sim.particles.clone();
+        sim.install_bonds(0.0, |c| {
+            match texture::bond_for(
+                &classes,
+                s,
+                (p.grain[c.i], p.grain[c.j]),
+                (p.mineral[c.i], p.mineral[c.j]),
+                (p.radius[c.i], p.radius[c.j]),
+                (p.mass[c.i], p.mass[c.j]),
+            ) {
+                Ok(b) => Some(b),
+                Err(e) => {
+                    err.get_or_insert(e);
+                    None
+                }
+            }
+        })?;
+    }
+    if let Some(e) = err {
+        return Err(e);
+    }
+    let stats = compute_stats(
+        rock,
+        packed,
+        &sim,
+        &classes,
+        &seeds,
+        rounds,
+        t0.elapsed().as_secs_f64(),
+    );
+    progress("done", 1.0);
+    Ok(Specimen {
+        sim,
+        stats,
+        classes,
+        seeds,
+    })
+}
+
+/// Statistics of a textured simulation (see [`SpecimenStats`]).
+pub fn compute_stats(
+    rock: &Rock,
+    packed: &PackedSpecimen,
+    sim: &Simulation,
+    classes: &[ContactClass],
+    seeds: &[texture::Seed],
+    growth_rounds: usize,
+    texture_time_s: Real,
+) -> SpecimenStats {
+    let p = &sim.particles;
+    let n = p.len();
+    let s = rock.minerals.len();
+    let vol: Vec<Real> = p
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * PI * r.powi(3))
+        .collect();
+    let vtot: Real = vol.iter().sum();
+    let mut counts = vec![0usize; classes.len()];
+    for &t in sim
+        .parallel_bonds()
+        .tag
+        .iter()
+        .chain(sim.flat_joints().tag.iter())
+    {
+        counts[t as usize] += 1;
+    }
+    let nb: usize = counts.iter().sum();
+    let pct = |c: usize| {
+        if nb > 0 {
+            100.0 * c as Real / nb as Real
+        } else {
+            0.0
+        }
+    };
+    let inter: usize = counts[s..].iter().sum();
+    // Clusters.
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); seeds.len()];
+    for i in 0..n {
+        members[p.grain[i] as usize].push(i);
+    }
+    let mut per_min_ar: Vec<Vec<Real>> = vec![Vec::new(); s];
+    let mut per_min_ax: Vec<Vec<gtm_core::Vec3>> = vec![Vec::new(); s];
+    let mut grains = vec![0usize; s];
+    for (g, mem) in members.iter().enumerate() {
+        if mem.is_empty() {
+            continue;
+        }
+        let m = seeds[g].mineral as usize;
+        grains[m] += 1;
+        if mem.len() >= stats::MIN_PARTICLES_FOR_SHAPE {
+            let pos: Vec<_> = mem.iter().map(|&i| p.pos[i]).collect();
+            let rad: Vec<_> = mem.iter().map(|&i| p.radius[i]).collect();
+            let (ar, ax) = cluster_shape(&pos, &rad);
+            per_min_ar[m].push(ar);
+            per_min_ax[m].push(ax);
+        }
+    }
+    let mean = |v: &[Real]| {
+        if v.is_empty() {
+            Real::NAN
+        } else {
+            v.iter().sum::<Real>() / v.len() as Real
+        }
+    };
+    let angles = |v: &[gtm_core::Vec3]| {
+        if v.is_empty() {
+            (Real::NAN, Real::NAN)
+        } else {
+            axis_angles_deg(mean_axis(v))
+        }
+    };
+    let minerals = (0..s)
+        .map(|m| {
+            let (dd, dip) = angles(&per_min_ax[m]);
+            let mut vm = 0.0;
+            let mut np = 0;
+            for i in 0..n {
+                if p.mineral[i] as usize == m {
+                    vm += vol[i];
+                    np += 1;
+                }
+            }
+            MineralStats {
+                name: rock.minerals[m].name.clone(),
+                target_percent: 100.0 * rock.minerals[m].volume_fraction,
+                achieved_percent: 100.0 * vm / vtot,
+                grains: grains[m],
+                particles: np,
+                mean_aspect_ratio: mean(&per_min_ar[m]),
+                mean_dip_direction_deg: dd,
+                mean_dip_angle_deg: dip,
+            }
+        })
+        .collect();
+    let all_ar: Vec<Real> = per_min_ar.iter().flatten().copied().collect();
+    let all_ax: Vec<gtm_core::Vec3> = per_min_ax.iter().flatten().copied().collect();
+    let (dd, dip) = angles(&all_ax);
+    SpecimenStats {
+        particles: n,
+        porosity: 1.0 - vtot / packed.vessel.volume(),
+        coordination_number: if n > 0 {
+            2.0 * nb as Real / n as Real
+        } else {
+            0.0
+        },
+        minerals,
+        classes: classes
+            .iter()
+            .map(|c| ClassShare {
+                tag: c.tag,
+                name: c.name.clone(),
+                count: counts[c.tag as usize],
+                percent: pct(counts[c.tag as usize]),
+            })
+            .collect(),
+        inter_grain_percent: pct(inter),
+        mean_aspect_ratio: mean(&all_ar),
+        mean_dip_direction_deg: dd,
+        mean_dip_angle_deg: dip,
+        isotropic_stress_pa: packed.isotropic_stress_pa,
+        target_stress_pa: packed.target_stress_pa,
+        floaters_enlarged: packed.floaters_enlarged,
+        floaters_removed: packed.floaters_removed,
+        floaters_left: packed.floaters_left,
+        genesis_converged: packed.converged,
+        seeds: seeds.len(),
+        growth_rounds,
+        genesis_time_s: packed.time_s,
+        texture_time_s,
+    }
+}

@@ -1,0 +1,496 @@
+//! The grain texture model, steps 1 and 3–6 of grain-texture.md: grain seeds, ellipsoid masks,
+//! growth, contact classes, mixed boundary properties and bond installation.
+
+use crate::genesis::Vessel;
+use crate::mix::boundary_params;
+use crate::rock::{GrainShape, MicroParams, Rock};
+use gtm_contact::{
+    BondStrength, FlatJointParams, LinearParams, Microstructure, ParallelBondParams,
+};
+use gtm_core::material::ContactMaterial;
+use gtm_core::rng::rng_stream;
+use gtm_core::{GtmError, Real, Result, Vec3};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Sentinel grain id of a gap ball (no grain yet).
+pub const NO_GRAIN: u32 = u32::MAX;
+
+/// Total volume of the seed spheres as a fraction of the vessel volume (split between minerals in
+/// proportion to their target fractions).
+pub const SEED_FILL: Real = 0.30;
+
+/// Largest random positions tried per seed.
+const SEED_TRIES: usize = 20_000;
+
+/// A grain seed: a sphere of radius `radius` at `centre`, of mineral `mineral`, masked by the
+/// prolate spheroid of its mineral's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Seed {
+    /// Centre \[m\].
+    pub centre: Vec3,
+    /// Seed-sphere radius R \[m\].
+    pub radius: Real,
+    /// Mineral index.
+    pub mineral: u32,
+    /// Unit long axis `u = Rz(θz) Ry(θy) x̂ = (cos θz cos θy, sin θz cos θy, −sin θy)`.
+    pub axis: Vec3,
+    /// Long semi-axis `a = λ² R`, `λ = AR^(1/3)` \[m\].
+    pub a: Real,
+    /// Short semi-axes `b = c = R / λ` \[m\].
+    pub b: Real,
+}
+
+impl Seed {
+    /// Normalised squared distance of a world point `p` in the spheroid's body frame:
+    /// `q = (Rz Ry)ᵀ (p − c)`, `d = (qx/a)² + (qy/b)² + (qz/b)²`; inside when `d ≤ 1`.
+    /// Uses `qx = u·(p − c)` and `qy² + qz² = |p − c|² − qx²` (b = c).
+    pub fn normalised_distance(&self, p: Vec3) -> Real {
+        let v = p - self.centre;
+        let qx = self.axis.dot(v);
+        let perp2 = (v.length_squared() - qx * qx).max(0.0);
+        (qx / self.a).powi(2) + perp2 / (self.b * self.b)
+    }
+}
+
+/// Long axis and semi-axes of the spheroid of equal volume to a sphere of radius `r`:
+/// `λ = AR^(1/3)`, `a = λ² R`, `b = R/λ`, axis `Rz(θz) Ry(θy) x̂` (see [`Seed::axis`]).
+pub fn spheroid(shape: &GrainShape, r: Real) -> (Vec3, Real, Real) {
+    let lam = shape.aspect_ratio.cbrt();
+    let (sz, cz) = shape.dip_direction.sin_cos();
+    let (sy, cy) = shape.dip_angle.sin_cos();
+    (Vec3::new(cz * cy, sz * cy, -sy), lam * lam * r, r / lam)
+}
+
+/// Step 1: place non-overlapping seed spheres. For each mineral, diameters uniform in
+/// `[D_min, D_max]` are drawn (stream `rng_stream(seed, 100 + m)`) until the mineral's seed volume
+/// reaches `weight_m · SEED_FILL · V` (the last seed is kept when that brings the volume closer
+/// to the target). All seeds are then placed largest first (ties: mineral, then draw order) by
+/// random sequential insertion (stream `rng_stream(seed, 99)`): centre uniform in the vessel, no
+/// overlap with seeds placed before. A seed that finds no room after 20,000 tries is dropped.
+///
+/// `weights` are the per-mineral seed-volume targets (the volume fractions, possibly corrected by
+/// [`crate::apply_texture`]).
+pub fn place_seeds(
+    rock: &Rock,
+    vessel: &Vessel,
+    shapes: &[GrainShape],
+    weights: &[Real],
+    seed: u64,
+) -> Result<Vec<Seed>> {
+    let v = vessel.volume();
+    let mut list: Vec<(Real, u32, usize)> = Vec::new();
+    for (m, min) in rock.minerals.iter().enumerate() {
+        if min.seed_diameter_max > vessel.min_extent() {
+            return Err(GtmError::invalid(
+                format!("minerals[{m}].seed_diameter_max_mm"),
+                min.seed_diameter_max * 1e3,
+                format!(
+                    "the grain seed is larger than the specimen (smallest extent {} mm)",
+                    vessel.min_extent() * 1e3
+                ),
+            ));
+        }
+        let target = weights[m] * SEED_FILL * v;
+        let mut rng = rng_stream(seed, 100 + m as u64);
+        let mut vol = 0.0;
+        let mut k = 0;
+        loop {
+            let d = if min.seed_diameter_max > min.seed_diameter_min {
+                rng.random_range(min.seed_diameter_min..=min.seed_diameter_max)
+            } else {
+                min.seed_diameter_min
+            };
+            let sv = PI * d.powi(3) / 6.0;
+            if vol + sv > target && (vol + sv - target) > (target - vol) {
+                break;
+            }
+            list.push((0.5 * d, m as u32, k));
+            vol += sv;
+            k += 1;
+            if vol >= target {
+                break;
+            }
+        }
+    }
+    list.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+    let mut rng = rng_stream(seed, 99);
+    let mut seeds: Vec<Seed> = Vec::with_capacity(list.len());
+    for (r, m, _) in list {
+        for _ in 0..SEED_TRIES {
+            let c = vessel.random_point(0.0, &mut rng);
+            if seeds
+                .iter()
+                .all(|s| (s.centre - c).length_squared() >= (s.radius + r).powi(2))
+            {
+                let (axis, a, b) = spheroid(&shapes[m as usize], r);
+                seeds.push(Seed {
+                    centre: c,
+                    radius: r,
+                    mineral: m,
+                    axis,
+                    a,
+                    b,
+                });
+                break;
+            }
+        }
+    }
+    Ok(seeds)
+}
+
+/// Step 3: each particle centre inside one or more spheroids joins the grain (seed index) whose
+/// normalised distance [`Seed::normalised_distance`] is smallest (ties: lowest index); others are
+/// gap balls ([`NO_GRAIN`]).
+pub fn mask(seeds: &[Seed], pos: &[Vec3]) -> Vec<u32> {
+    use rayon::prelude::*;
+    pos.par_iter()
+        .map(|&p| {
+            let mut best = (1.0 + 1e-12, NO_GRAIN);
+            for (g, s) in seeds.iter().enumerate() {
+                if (p - s.centre).length_squared() > s.a * s.a {
+                    continue;
+                }
+                let d = s.normalised_distance(p);
+                if d <= 1.0 && d < best.0 {
+                    best = (d, g as u32);
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
+/// Step 4: growth. Rounds of synchronous updates: every gap ball touching at least one grain
+/// particle (in `pairs`) joins the grain with the most contacts to it, ties to the lowest grain
+/// id, using the assignment at the start of the round. Repeats until no gap ball changes. Gap balls
+/// with no path to any grain (isolated clusters) join the grain whose seed spheroid is nearest in
+/// normalised distance (ties: lowest id). Returns the number of growth rounds.
+pub fn grow(grain: &mut [u32], pairs: &[[u32; 2]], seeds: &[Seed], pos: &[Vec3]) -> usize {
+    let n = grain.len();
+    let mut offs = vec![0u32; n + 1];
+    for p in pairs {
+        offs[p[0] as usize + 1] += 1;
+        offs[p[1] as usize + 1] += 1;
+    }
+    for i in 0..n {
+        offs[i + 1] += offs[i];
+    }
+    let mut adj = vec![0u32; offs[n] as usize];
+    let mut fill: Vec<u32> = offs[..n].to_vec();
+    for p in pairs {
+        adj[fill[p[0] as usize] as usize] = p[1];
+        fill[p[0] as usize] += 1;
+        adj[fill[p[1] as usize] as usize] = p[0];
+        fill[p[1] as usize] += 1;
+    }
+    let mut rounds = 0;
+    let mut counts: Vec<(u32, u32)> = Vec::new();
+    loop {
+        let mut changes: Vec<(usize, u32)> = Vec::new();
+        for i in 0..n {
+            if grain[i] != NO_GRAIN {
+                continue;
+            }
+            counts.clear();
+            for &j in &adj[offs[i] as usize..offs[i + 1] as usize] {
+                let g = grain[j as usize];
+                if g == NO_GRAIN {
+                    continue;
+                }
+                match counts.iter_mut().find(|c| c.0 == g) {
+                    Some(c) => c.1 += 1,
+                    None => counts.push((g, 1)),
+                }
+            }
+            if let Some(best) = counts
+                .iter()
+                .copied()
+                .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+            {
+                changes.push((i, best.0));
+            }
+        }
+        if changes.is_empty() {
+            break;
+        }
+        rounds += 1;
+        for (i, g) in changes {
+            grain[i] = g;
+        }
+    }
+    for i in 0..n {
+        if grain[i] == NO_GRAIN && !seeds.is_empty() {
+            let mut best = (Real::INFINITY, 0u32);
+            for (g, s) in seeds.iter().enumerate() {
+                let d = s.normalised_distance(pos[i]);
+                if d < best.0 {
+                    best = (d, g as u32);
+                }
+            }
+            grain[i] = best.1;
+        }
+    }
+    rounds
+}
+
+/// What a contact class is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ClassKind {
+    /// Contact inside a grain of this mineral (flat joint, the mineral's own properties).
+    IntraGrain {
+        /// Mineral index.
+        mineral: u32,
+    },
+    /// Grain boundary between minerals `m1 ≤ m2` (parallel bond with β̄ = 0, mixed properties).
+    Boundary {
+        /// Lower mineral index.
+        m1: u32,
+        /// Higher (or equal) mineral index.
+        m2: u32,
+    },
+}
+
+/// A contact class (step 5): tag, name, kind and its micro-parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactClass {
+    /// Tag stored on each bonded contact.
+    pub tag: u32,
+    /// `intra:Pl`, `boundary:Pl-Kfs`, ...
+    pub name: String,
+    /// Kind.
+    pub kind: ClassKind,
+    /// Micro-parameters (own for intra-grain, Eq. 7–8 for boundaries).
+    pub params: MicroParams,
+}
+
+/// Tag of the boundary class of minerals `{m1, m2}` among `s` minerals: `s + index` of the pair in
+/// the upper triangle in row order (`(0,0), (0,1), …, (0,s−1), (1,1), …`).
+pub fn boundary_tag(s: usize, m1: u32, m2: u32) -> u32 {
+    let (a, b) = (m1.min(m2) as usize, m1.max(m2) as usize);
+    (s + row_offset(s, a) + (b - a)) as u32
+}
+
+fn row_offset(s: usize, a: usize) -> usize {
+    (0..a).map(|r| s - r).sum()
+}
+
+/// The `S + S(S+1)/2` contact classes of a rock: tags `0..S` intra-grain per mineral, then the
+/// boundary pairs in upper-triangle row order ([`boundary_tag`]).
+pub fn contact_classes(rock: &Rock) -> Vec<ContactClass> {
+    let s = rock.minerals.len();
+    let mut v = Vec::new();
+    for (m, min) in rock.minerals.iter().enumerate() {
+        v.push(ContactClass {
+            tag: m as u32,
+            name: format!("intra:{}", min.abbreviation),
+            kind: ClassKind::IntraGrain { mineral: m as u32 },
+            params: min.micro,
+        });
+    }
+    for a in 0..s {
+        for b in a..s {
+            v.push(ContactClass {
+                tag: boundary_tag(s, a as u32, b as u32),
+                name: format!(
+                    "boundary:{}-{}",
+                    rock.minerals[a].abbreviation, rock.minerals[b].abbreviation
+                ),
+                kind: ClassKind::Boundary {
+                    m1: a as u32,
+                    m2: b as u32,
+                },
+                params: boundary_params(
+                    &rock.minerals[a].micro,
+                    &rock.minerals[b].micro,
+                    &rock.attenuation,
+                ),
+            });
+        }
+    }
+    v
+}
+
+/// Step 5–6: the bond of one contact. Same grain → flat joint of the mineral (`E_b`, `k_b`, μ_c,
+/// `σ_t,b`, `C_b`, `φ_b`; `N_r = 1`, `N_α = 3`, radius multiplier 1, bonded); different grains →
+/// linear parallel bond with moment contribution 0, radius multiplier 1, the boundary class's
+/// mixed properties, and a linear part at the mixed `E_c`, `k_c`, μ. Returns the bond and its tag.
+#[allow(clippy::too_many_arguments)]
+pub fn bond_for(
+    classes: &[ContactClass],
+    s: usize,
+    (gi, gj): (u32, u32),
+    (mi, mj): (u32, u32),
+    (ri, rj): (Real, Real),
+    (massi, massj): (Real, Real),
+) -> Result<(gtm_sim::BondChoice, u32)> {
+    if gi == gj {
+        let c = &classes[mi as usize];
+        let p = &c.params;
+        let fj = FlatJointParams::ball_ball(
+            p.bond_modulus,
+            p.bond_kratio,
+            ri,
+            rj,
+            1.0,
+            p.friction,
+            BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
+            1,
+            3,
+            Microstructure::Bonded,
+        )?;
+        Ok((gtm_sim::BondChoice::FlatJoint(fj), c.tag))
+    } else {
+        let tag = boundary_tag(s, mi, mj);
+        let c = &classes[tag as usize];
+        let p = &c.params;
+        let cm = ContactMaterial {
+            effective_modulus: p.contact_modulus,
+            stiffness_ratio: p.contact_kratio,
+            friction: p.friction,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        let lin = LinearParams::ball_ball(&cm, ri, rj, massi, massj);
+        let pb = ParallelBondParams::ball_ball(
+            lin,
+            p.bond_modulus,
+            p.bond_kratio,
+            ri,
+            rj,
+            1.0,
+            0.0,
+            BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
+        )?;
+        Ok((gtm_sim::BondChoice::ParallelBond(pb), tag))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rock::LAC_DU_BONNET_RON;
+
+    #[test]
+    fn spheroid_keeps_volume_and_axis() {
+        for ar in [1.0, 2.0, 3.0] {
+            let sh = GrainShape {
+                aspect_ratio: ar,
+                dip_direction: 0.3,
+                dip_angle: 0.7,
+            };
+            let (u, a, b) = spheroid(&sh, 1.0);
+            assert!((a * b * b - 1.0).abs() < 1e-12, "volume");
+            assert!((a / b - ar).abs() < 1e-12, "aspect ratio");
+            assert!((u.length() - 1.0).abs() < 1e-12);
+            // Rz(0.3) Ry(0.7) applied to x.
+            let (sz, cz) = (0.3f64).sin_cos();
+            let (sy, cy) = (0.7f64).sin_cos();
+            let ry = [[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]];
+            let rz = [[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]];
+            let ryx = [ry[0][0], ry[1][0], ry[2][0]];
+            let w: Vec<Real> = (0..3)
+                .map(|i| (0..3).map(|k| rz[i][k] * ryx[k]).sum())
+                .collect();
+            assert!((u - Vec3::new(w[0], w[1], w[2])).length() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn ellipsoid_membership_uses_the_transpose() {
+        let sh = GrainShape {
+            aspect_ratio: 8.0,
+            dip_direction: 0.5 * PI, // long axis along +y
+            dip_angle: 0.0,
+        };
+        let (axis, a, b) = spheroid(&sh, 1.0);
+        let s = Seed {
+            centre: Vec3::ZERO,
+            radius: 1.0,
+            mineral: 0,
+            axis,
+            a,
+            b,
+        };
+        assert!((a - 4.0).abs() < 1e-12 && (b - 0.5).abs() < 1e-12);
+        assert!(s.normalised_distance(Vec3::new(0.0, 3.9, 0.0)) < 1.0);
+        assert!(s.normalised_distance(Vec3::new(3.9, 0.0, 0.0)) > 1.0);
+        assert!(s.normalised_distance(Vec3::new(0.0, 0.0, 0.6)) > 1.0);
+        assert!((s.normalised_distance(Vec3::new(0.0, 0.0, 0.5)) - 1.0).abs() < 1e-12);
+        // Dip 90 deg: vertical axis.
+        let (u, _, _) = spheroid(
+            &GrainShape {
+                aspect_ratio: 2.0,
+                dip_direction: 0.0,
+                dip_angle: 0.5 * PI,
+            },
+            1.0,
+        );
+        assert!((u.z.abs() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn overlap_goes_to_smallest_normalised_distance() {
+        let mk = |c: Vec3, r: Real| Seed {
+            centre: c,
+            radius: r,
+            mineral: 0,
+            axis: Vec3::X,
+            a: r,
+            b: r,
+        };
+        let seeds = [mk(Vec3::ZERO, 1.0), mk(Vec3::new(1.5, 0.0, 0.0), 1.0)];
+        let g = mask(
+            &seeds,
+            &[
+                Vec3::new(0.7, 0.0, 0.0),
+                Vec3::new(0.8, 0.0, 0.0),
+                Vec3::new(5.0, 0.0, 0.0),
+            ],
+        );
+        assert_eq!(g, vec![0, 1, NO_GRAIN]);
+    }
+
+    #[test]
+    fn growth_most_contacts_then_lowest_id() {
+        // Chain 0(g0) - 2 - 1(g1), plus 3 touching 2 and 4(g1): 2 has one contact each -> g0;
+        // 3 touches 2 (gap) and 4 (g1) -> g1 in round 1.
+        let mut g = vec![0, 1, NO_GRAIN, NO_GRAIN, 1, NO_GRAIN];
+        let pairs = [[0, 2], [1, 2], [2, 3], [3, 4], [3, 1]];
+        let mk = |c: Vec3| Seed {
+            centre: c,
+            radius: 1.0,
+            mineral: 0,
+            axis: Vec3::X,
+            a: 1.0,
+            b: 1.0,
+        };
+        let seeds = [mk(Vec3::ZERO), mk(Vec3::new(10.0, 0.0, 0.0))];
+        let pos = vec![Vec3::ZERO; 5]
+            .into_iter()
+            .chain([Vec3::new(9.0, 0.0, 0.0)])
+            .collect::<Vec<_>>();
+        let rounds = grow(&mut g, &pairs, &seeds, &pos);
+        assert_eq!(g[2], 0, "tie -> lowest id");
+        assert_eq!(g[3], 1, "two contacts to grain 1");
+        assert_eq!(g[5], 1, "isolated -> nearest seed");
+        assert_eq!(rounds, 1);
+    }
+
+    #[test]
+    fn classes_and_tags() {
+        let rock = Rock::from_ron_str(LAC_DU_BONNET_RON, "ldb").unwrap();
+        let c = contact_classes(&rock);
+        assert_eq!(c.len(), 14);
+        for (k, cl) in c.iter().enumerate() {
+            assert_eq!(cl.tag as usize, k, "{}", cl.name);
+        }
+        assert_eq!(c[5].name, "boundary:Pl-Kfs");
+        assert_eq!(boundary_tag(4, 1, 0), 5);
+        assert_eq!(boundary_tag(4, 3, 3), 13);
+        assert_eq!(boundary_tag(4, 2, 3), 12);
+        assert_eq!(c[12].name, "boundary:Qz-Bt");
+        assert!((c[12].params.contact_modulus - 42.61e9).abs() < 0.006e9);
+    }
+}

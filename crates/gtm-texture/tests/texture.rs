@@ -1,0 +1,155 @@
+//! Texture tests on small specimens (seconds each). The 25 x 50 mm paper specimen is in
+//! `examples/specimen_stats.rs` and the `#[ignore]`d test below.
+use gtm_texture::rock::LAC_DU_BONNET_RON;
+use gtm_texture::{apply_texture, cache_key, pack, PackedSpecimen, Rock, SpecimenSpec, Vessel};
+use std::sync::OnceLock;
+
+fn rock() -> Rock {
+    let mut r = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
+    r.packing.radius_min = 0.5e-3;
+    r
+}
+
+fn vessel() -> Vessel {
+    Vessel::Box {
+        size_m: [0.012, 0.012, 0.012],
+    }
+}
+
+fn packed() -> &'static PackedSpecimen {
+    static P: OnceLock<PackedSpecimen> = OnceLock::new();
+    P.get_or_init(|| pack(&rock(), &vessel(), 7, &mut |_, _| {}).unwrap())
+}
+
+fn texture(seed: u64) -> gtm_texture::Specimen {
+    apply_texture(
+        &rock(),
+        packed(),
+        &SpecimenSpec::new(vessel(), seed),
+        &mut |_, _| {},
+    )
+    .unwrap()
+}
+
+#[test]
+fn small_specimen_texture_is_complete() {
+    let p = packed();
+    assert!(p.particles.len() > 300, "{}", p.particles.len());
+    let sp = texture(7);
+    let s = &sp.stats;
+    assert_eq!(sp.classes.len(), 14);
+    assert_eq!(s.classes.len(), 14);
+    let ps = &sp.sim.particles;
+    for i in 0..ps.len() {
+        assert!((ps.grain[i] as usize) < sp.seeds.len());
+        assert_eq!(ps.mineral[i], sp.seeds[ps.grain[i] as usize].mineral);
+        assert_eq!(ps.material[i], ps.mineral[i]);
+    }
+    let fj = sp.sim.flat_joints();
+    for (c, pr) in fj.pairs.iter().enumerate() {
+        assert_eq!(ps.grain[pr[0] as usize], ps.grain[pr[1] as usize]);
+        assert_eq!(fj.tag[c], ps.mineral[pr[0] as usize]);
+    }
+    let pb = sp.sim.parallel_bonds();
+    for (c, pr) in pb.pairs.iter().enumerate() {
+        assert_ne!(ps.grain[pr[0] as usize], ps.grain[pr[1] as usize]);
+        assert!(pb.tag[c] >= 4);
+        assert_eq!(pb.params[c].moment_factor, 0.0);
+    }
+    assert!(!fj.pairs.is_empty() && !pb.pairs.is_empty());
+    let share: f64 = s.classes.iter().map(|c| c.percent).sum();
+    assert!((share - 100.0).abs() < 1e-9);
+    assert!(s.inter_grain_percent > 0.0 && s.inter_grain_percent < 100.0);
+    let frac: f64 = s.minerals.iter().map(|m| m.achieved_percent).sum();
+    assert!((frac - 100.0).abs() < 1e-9);
+}
+
+#[test]
+fn same_seed_same_specimen_bit_for_bit() {
+    let a = texture(3);
+    let b = texture(3);
+    assert_eq!(a.sim.particles, b.sim.particles);
+    assert_eq!(a.sim.flat_joints().tag, b.sim.flat_joints().tag);
+    assert_eq!(a.sim.parallel_bonds().pairs, b.sim.parallel_bonds().pairs);
+    let c = texture(4);
+    assert_ne!(a.sim.particles.grain, c.sim.particles.grain);
+    let r = rock();
+    let k = |s| cache_key(&r, &SpecimenSpec::new(vessel(), s));
+    assert_eq!(k(3), k(3));
+    assert_ne!(k(3), k(4));
+}
+
+#[test]
+fn pack_is_deterministic() {
+    let a = pack(&rock(), &vessel(), 7, &mut |_, _| {}).unwrap();
+    assert_eq!(a.particles, packed().particles);
+}
+
+#[test]
+fn bad_specs_are_errors() {
+    let r = rock();
+    let mut big = rock();
+    big.minerals[0].seed_diameter_max = 0.013; // the box is 12 mm
+    let e = apply_texture(
+        &big,
+        packed(),
+        &SpecimenSpec::new(vessel(), 1),
+        &mut |_, _| {},
+    )
+    .map(|_| ())
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("seed_diameter_max_mm") && e.contains("larger than the specimen"),
+        "{e}"
+    );
+    let mut spec = SpecimenSpec::new(vessel(), 1);
+    spec.aspect_ratio = Some(0.5);
+    let e = apply_texture(&r, packed(), &spec, &mut |_, _| {})
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("aspect_ratio"), "{e}");
+    let bad = Vessel::Cylinder {
+        diameter_m: -1.0,
+        height_m: 0.01,
+    };
+    let e = pack(&r, &bad, 1, &mut |_, _| {})
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("spec.vessel.diameter_m"), "{e}");
+}
+
+/// Paper specimen, must-show 1-4 (minutes of CPU; run the example for the table).
+#[test]
+#[ignore = "25 x 50 mm specimen: minutes of CPU; see examples/specimen_stats.rs"]
+fn paper_specimen() {
+    let r = Rock::from_ron_str(LAC_DU_BONNET_RON, "ldb").unwrap();
+    let v = Vessel::Cylinder {
+        diameter_m: 0.025,
+        height_m: 0.05,
+    };
+    let p = pack(&r, &v, 1, &mut |_, _| {}).unwrap();
+    assert!((33_000..=38_000).contains(&p.particles.len()));
+    assert_eq!(p.floaters_left, 0);
+    assert!((p.isotropic_stress_pa / p.target_stress_pa - 1.0).abs() <= 0.05);
+    let mut last_ar = 0.0;
+    let mut last_inter = 0.0;
+    for ar in [1.0, 2.0, 3.0] {
+        let mut spec = SpecimenSpec::new(v, 1);
+        spec.aspect_ratio = Some(ar);
+        let s = apply_texture(&r, &p, &spec, &mut |_, _| {}).unwrap().stats;
+        for m in &s.minerals {
+            assert!(
+                (m.achieved_percent - m.target_percent).abs() <= 2.0,
+                "{}",
+                m.name
+            );
+        }
+        assert!(s.mean_aspect_ratio > last_ar);
+        assert!(s.inter_grain_percent > last_inter);
+        last_ar = s.mean_aspect_ratio;
+        last_inter = s.inter_grain_percent;
+    }
+}
