@@ -116,6 +116,7 @@ fn frictionless_packing_conserves_energy() {
         sim.step().unwrap();
         worst = worst.max((sim.energy.mechanical() - h0).abs() / h0);
     }
+    eprintln!("frictionless packing: worst relative drift of H over 20,000 steps {worst:e}");
     assert!(worst < 1e-6, "worst relative energy drift {worst:e}");
 }
 
@@ -132,6 +133,10 @@ fn energy_balance_closes_with_friction_damping_and_moving_walls() {
     assert!(e.slip > 0.0 && e.damping > 0.0, "{e:?}");
     let scale = e.external_work().abs() + e.dissipated();
     let rel = e.balance_error().abs() / scale;
+    eprintln!(
+        "friction + damping + walls: balance error {:e} J of {scale:e} J ({rel:e})",
+        e.balance_error()
+    );
     assert!(
         rel < 1e-6,
         "balance error {:e} J of {scale:e} J ({rel:e}); {e:?}",
