@@ -1,0 +1,55 @@
+//! `gtm-lab`: the virtual laboratory's **analysis** of test results (the test protocols that
+//! produce the curves come later).
+//!
+//! Pure functions over sampled curves and crack logs; no I/O, no printing.
+//!
+//! # Conventions
+//!
+//! - SI units inside: stresses and moduli in Pa, strains dimensionless ([`units`] converts to
+//!   MPa/GPa for reports).
+//! - Rock-mechanics signs: stresses **compression-positive**, strains **contraction-positive**
+//!   (lateral expansion is negative), `ε_v = ε_a + 2 ε_l`, deviatoric stress `q = σ1 − σ3`
+//!   (details in [`curve`]).
+//!
+//! # Contents
+//!
+//! - [`curve`]: [`TestCurve`], a validated sampled compression curve (ε_a, ε_l, σ1, σ3, cracks).
+//! - [`analysis`]: [`peak`]; [`elastic_moduli`] (tangent E over 40–60 % of peak, secant E at 50 %,
+//!   ν = −dε_l/dε_a); σci by sustained cracking ([`ci_sustained_cracking`]), crack volumetric
+//!   strain ([`ci_crack_volumetric_strain`], Martin & Chandler 1994), lateral strain response
+//!   ([`ci_lateral_strain_response`], Nicksiar & Martin 2012) and secant stiffness
+//!   ([`ci_secant_stiffness`], Zhao Eq. 9); σcd at the volumetric reversal
+//!   ([`cd_volumetric_reversal`]); the post-peak stop rule ([`post_peak_below`]); the
+//!   quasi-static check ([`quasi_static`]).
+//! - [`cracks`]: intra-grain (flat joint) / grain-boundary (parallel bond) × tensile / shear
+//!   counts, per contact-class tag, over time ([`CrackCounts`], [`counts_until`]).
+//! - [`hoek_brown`]: Hoek-Brown envelope (Zhao Eq. 10), its least-squares fits
+//!   ([`fit_hoek_brown`]), the linear σci law ([`fit_linear_threshold`], Eq. 11/13) and
+//!   [`tensile_strength_from_hb`].
+//! - [`units`]: Pa ↔ MPa/GPa.
+
+#![warn(missing_docs)]
+
+pub mod analysis;
+pub mod cracks;
+pub mod curve;
+pub mod hoek_brown;
+pub mod units;
+
+pub use analysis::{
+    cd_volumetric_reversal, ci_crack_volumetric_strain, ci_lateral_strain_response,
+    ci_secant_stiffness, ci_sustained_cracking, crack_volumetric_strain, elastic_moduli,
+    lateral_strain_response, peak, post_peak_below, quasi_static, secant_stiffness, CrackIncrement,
+    CrackVolumetricStrain, ElasticModuli, ModulusWindow, Peak, QuasiStatic, SecantStiffness,
+    StrainWindow, StressBasis, SustainedCracking, Threshold, ThresholdMethod,
+    DEFAULT_CVS_TOLERANCE, DEFAULT_QUASI_STATIC_LIMIT, DEFAULT_SECANT_TOLERANCE,
+    DEFAULT_STOP_FRACTION,
+};
+pub use cracks::{
+    counts_until, crack_count_at_steps, CrackCategory, CrackClock, CrackCounts, ModeCounts,
+};
+pub use curve::{TestCurve, TestCurveData};
+pub use hoek_brown::{
+    fit_hoek_brown, fit_linear_threshold, tensile_strength_from_hb, HbFitMethod, HbFitMode,
+    HbWarning, HoekBrown, HoekBrownFit, LinearFit,
+};
