@@ -1,5 +1,5 @@
-//! `gtm-lab`: the virtual laboratory's **analysis** of test results (the test protocols that
-//! produce the curves come later).
+//! `gtm-lab`: the virtual laboratory: test protocols (so far the uniaxial test, [`uniaxial`]) and
+//! the analysis of their results.
 //!
 //! Pure functions over sampled curves and crack logs; no I/O, no printing.
 //!
@@ -26,6 +26,7 @@
 //! - [`hoek_brown`]: Hoek-Brown envelope (Zhao Eq. 10), its least-squares fits
 //!   ([`fit_hoek_brown`]), the linear σci law ([`fit_linear_threshold`], Eq. 11/13) and
 //!   [`tensile_strength_from_hb`].
+//! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
 //! - [`units`]: Pa ↔ MPa/GPa.
 
 #![warn(missing_docs)]
@@ -34,6 +35,7 @@ pub mod analysis;
 pub mod cracks;
 pub mod curve;
 pub mod hoek_brown;
+pub mod uniaxial;
 pub mod units;
 
 pub use analysis::{
@@ -53,3 +55,4 @@ pub use hoek_brown::{
     fit_hoek_brown, fit_linear_threshold, tensile_strength_from_hb, HbFitMethod, HbFitMode,
     HbWarning, HoekBrown, HoekBrownFit, LinearFit,
 };
+pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialSettings};

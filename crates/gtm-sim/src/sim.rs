@@ -1006,16 +1006,16 @@ impl Simulation {
         }
     }
 
-    /// Mean unbalanced force of the free particles over the mean force of the active contacts.
-    /// (0 when there are no contacts.)
-    pub fn unbalanced_force_ratio(&self) -> Real {
+    /// `(mean unbalanced force of the free particles, mean force of the active contacts)` \[N\]
+    /// at the last step.
+    pub fn force_means(&self) -> (Real, Real) {
         let p = &self.particles;
         let g = self.settings.gravity_m_s2;
         let mut fu = 0.0;
         let mut nf = 0usize;
         for i in 0..p.len() {
             if p.motion[i] == Motion::Free {
-                fu += (p.force[i] + g * p.mass[i]).length();
+                fu += (p.force[i] + g * p.mass[i] + p.external_force[i]).length();
                 nf += 1;
             }
         }
@@ -1027,10 +1027,21 @@ impl Simulation {
                 nc += 1;
             }
         }
-        if nc == 0 || nf == 0 || fc == 0.0 {
-            return 0.0;
+        (
+            if nf > 0 { fu / nf as Real } else { 0.0 },
+            if nc > 0 { fc / nc as Real } else { 0.0 },
+        )
+    }
+
+    /// Mean unbalanced force of the free particles over the mean force of the active contacts.
+    /// (0 when there are no contacts.)
+    pub fn unbalanced_force_ratio(&self) -> Real {
+        let (fu, fc) = self.force_means();
+        if fc > 0.0 {
+            fu / fc
+        } else {
+            0.0
         }
-        (fu / nf as Real) / (fc / nc as Real)
     }
 
     /// A history sample of the current state.

@@ -1,0 +1,255 @@
+//! Uniaxial compression (UCS) protocol (physics.md §5) as a state machine over a [`Simulation`].
+//!
+//! * Two frictionless platens (plane walls normal to z) are put on the specimen's end faces and
+//!   approach at equal and opposite speeds: a linear velocity ramp over `ramp_steps`, then the
+//!   constant `platen_speed_m_s` each.
+//! * Axial stress `σ_a = ½(|F_top,z| + |F_bottom,z|) / A`, over the **current** cross-section
+//!   `A = π (R0 (1 − ε_l))²` of a cylinder of initial radius `R0` (the box section for a box).
+//! * Axial strain `ε_a = (H0 − H)/H0` from the platen gap `H`.
+//! * Lateral strain, contraction-positive: `ε_l = −⟨(ρ − ρ0)/ρ0⟩` over the **surface particles of
+//!   the mid-height band** (centres within `band_fraction · H0/2` of mid-height and within
+//!   `2 R_max` of the initial lateral surface; `ρ` the radial distance from the axis). The band
+//!   and the surface layer are fixed at the start.
+//! * Cracks: the simulation's break counter (the crack log when the scene records it).
+//! * Quasi-static measure: mean unbalanced over mean contact force at every sample.
+//! * Stops when, after the peak, the stress falls below `stop_fraction` of the peak (Zhao: 0.8) —
+//!   checked only once at least one bond has broken, so that fluctuations of the first samples
+//!   are not taken for a peak — or at `max_steps`.
+
+use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::curve::TestCurve;
+use gtm_core::error::{require_positive, require_range};
+use gtm_core::material::ContactMaterial;
+use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_geom::walls::WallShape;
+use gtm_integrate::wall::WallMotion;
+use gtm_sim::{Simulation, Wall};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the uniaxial test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UniaxialSettings {
+    /// Speed of each platen once the ramp is over \[m/s\].
+    pub platen_speed_m_s: Real,
+    /// Steps of the linear velocity ramp from rest.
+    pub ramp_steps: u64,
+    /// The test stops when the post-peak stress falls below this fraction of the peak \[-\].
+    pub stop_fraction: Real,
+    /// Upper bound on the steps of the test.
+    pub max_steps: u64,
+    /// Steps between two samples of the curve.
+    pub sample_interval_steps: u64,
+    /// Height fraction of the mid-height band used for the lateral strain \[-\].
+    pub band_fraction: Real,
+    /// Effective modulus of the platen contacts \[Pa\].
+    pub platen_modulus_pa: Real,
+}
+
+impl Default for UniaxialSettings {
+    fn default() -> Self {
+        UniaxialSettings {
+            platen_speed_m_s: 0.02,
+            ramp_steps: 2000,
+            stop_fraction: 0.8,
+            max_steps: 2_000_000,
+            sample_interval_steps: 50,
+            band_fraction: 0.5,
+            platen_modulus_pa: 60e9,
+        }
+    }
+}
+
+impl UniaxialSettings {
+    /// Check the settings; errors name `uniaxial.field`.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("uniaxial.platen_speed_m_s", self.platen_speed_m_s)?;
+        require_range("uniaxial.stop_fraction", self.stop_fraction, 0.0, 1.0)?;
+        require_range("uniaxial.band_fraction", self.band_fraction, 1e-3, 1.0)?;
+        require_positive("uniaxial.platen_modulus_pa", self.platen_modulus_pa)?;
+        if self.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "uniaxial.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why the test ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StopReason {
+    /// The post-peak stress fell below the stop fraction of the peak.
+    PostPeak,
+    /// The step budget ran out.
+    MaxSteps,
+}
+
+/// What a uniaxial test produced.
+#[derive(Debug, Clone)]
+pub struct UniaxialResult {
+    /// The sampled curve (ε_a, ε_l, σ_a, crack count).
+    pub curve: TestCurve,
+    /// Simulated time of each sample \[s\].
+    pub time_s: Vec<Real>,
+    /// Mean unbalanced and mean contact force per sample \[N\].
+    pub force_means: Vec<(Real, Real)>,
+    /// How quasi-static the test stayed.
+    pub quasi_static: QuasiStatic,
+    /// Steps of the test.
+    pub steps: u64,
+    /// Why it ended.
+    pub stop: StopReason,
+    /// Initial specimen height (platen gap) \[m\] and radius \[m\].
+    pub initial_height_m: Real,
+    /// Initial radius of the cylinder \[m\].
+    pub initial_radius_m: Real,
+}
+
+/// Run a uniaxial compression test along z on the specimen in `sim` (a cylinder about the z axis
+/// through the centroid of the particles). Platens are added as two new walls; other walls are
+/// left as they are (remove the vessel before calling). `progress(step, stress_pa)` is called at
+/// every sample.
+pub fn run_uniaxial(
+    sim: &mut Simulation,
+    s: &UniaxialSettings,
+    mut progress: impl FnMut(u64, Real),
+) -> Result<UniaxialResult> {
+    s.validate()?;
+    let p = &sim.particles;
+    if p.len() < 2 {
+        return Err(GtmError::invalid(
+            "specimen.particles",
+            p.len(),
+            "a uniaxial test needs a specimen",
+        ));
+    }
+    let n = p.len();
+    let centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n as Real;
+    let mut zmin = Real::INFINITY;
+    let mut zmax = Real::NEG_INFINITY;
+    let mut rho_max: Real = 0.0;
+    let mut r_max: Real = 0.0;
+    for i in 0..n {
+        zmin = zmin.min(p.pos[i].z - p.radius[i]);
+        zmax = zmax.max(p.pos[i].z + p.radius[i]);
+        let d = p.pos[i] - centre;
+        rho_max = rho_max.max((d.x * d.x + d.y * d.y).sqrt() + p.radius[i]);
+        r_max = r_max.max(p.radius[i]);
+    }
+    let h0 = zmax - zmin;
+    let r0 = rho_max;
+    let zmid = 0.5 * (zmin + zmax);
+    let band: Vec<(usize, Real)> = (0..n)
+        .filter_map(|i| {
+            let d = p.pos[i] - centre;
+            let rho = (d.x * d.x + d.y * d.y).sqrt();
+            let in_band = (p.pos[i].z - zmid).abs() <= 0.5 * s.band_fraction * h0;
+            (in_band && rho >= r0 - 2.0 * r_max && rho > 0.0).then_some((i, rho))
+        })
+        .collect();
+    if band.is_empty() {
+        return Err(GtmError::invalid(
+            "uniaxial.band_fraction",
+            s.band_fraction,
+            "no surface particle lies in the mid-height band",
+        ));
+    }
+    let platen = ContactMaterial {
+        effective_modulus: s.platen_modulus_pa,
+        stiffness_ratio: 1.0,
+        friction: 0.0,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let bottom = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_bottom",
+        WallShape::Plane {
+            point: Vec3::new(centre.x, centre.y, zmin),
+            normal: Vec3::Z,
+        },
+        WallMotion::Fixed,
+        platen,
+    ));
+    let top = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_top",
+        WallShape::Plane {
+            point: Vec3::new(centre.x, centre.y, zmax),
+            normal: -Vec3::Z,
+        },
+        WallMotion::Fixed,
+        platen,
+    ));
+    sim.invalidate();
+    let breaks0 = sim.breaks.total();
+    let (mut ea, mut el, mut sa, mut cc) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut times = Vec::new();
+    let mut means = Vec::new();
+    let mut peak: Real = 0.0;
+    let mut stop = StopReason::MaxSteps;
+    let mut steps = 0u64;
+    while steps < s.max_steps {
+        let ramp = ((steps + 1) as Real / s.ramp_steps.max(1) as Real).min(1.0);
+        let v = s.platen_speed_m_s * ramp;
+        sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
+        sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
+        sim.step()?;
+        steps += 1;
+        if steps % s.sample_interval_steps != 0 {
+            continue;
+        }
+        let zb = match sim.walls[bottom].shape {
+            WallShape::Plane { point, .. } => point.z,
+            _ => zmin,
+        };
+        let zt = match sim.walls[top].shape {
+            WallShape::Plane { point, .. } => point.z,
+            _ => zmax,
+        };
+        let axial = (h0 - (zt - zb)) / h0;
+        let pp = &sim.particles;
+        let lateral = -band
+            .iter()
+            .map(|&(i, rho0)| {
+                let d = pp.pos[i] - centre;
+                ((d.x * d.x + d.y * d.y).sqrt() - rho0) / rho0
+            })
+            .sum::<Real>()
+            / band.len() as Real;
+        let radius = r0 * (1.0 - lateral);
+        let area = std::f64::consts::PI * radius * radius;
+        let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
+        let stress = f / area;
+        ea.push(axial);
+        el.push(lateral);
+        sa.push(stress);
+        cc.push(sim.breaks.total() - breaks0);
+        times.push(sim.time);
+        means.push(sim.force_means());
+        peak = peak.max(stress);
+        progress(steps, stress);
+        // Post-peak only once the specimen has cracked (early-loading fluctuations are not a peak).
+        if peak > 0.0 && cc.last().is_some_and(|&c| c > 0) && post_peak_below(&sa, s.stop_fraction)
+        {
+            stop = StopReason::PostPeak;
+            break;
+        }
+    }
+    let curve = TestCurve::new(ea, el, sa, 0.0, cc)?;
+    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
+    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+    Ok(UniaxialResult {
+        curve,
+        time_s: times,
+        force_means: means,
+        quasi_static: qs,
+        steps,
+        stop,
+        initial_height_m: h0,
+        initial_radius_m: r0,
+    })
+}

@@ -1,0 +1,111 @@
+//! The uniaxial protocol on a small flat-jointed cylinder (about 700 spheres): it loads, peaks,
+//! stops after the peak, and its analysis is consistent. Runs in seconds.
+
+use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+use gtm_core::material::Material;
+use gtm_core::particles::ParticleStore;
+use gtm_core::Vec3;
+use gtm_lab::{elastic_moduli, peak, run_uniaxial, CrackCounts, ModulusWindow, StopReason};
+use gtm_lab::{StressBasis, UniaxialSettings};
+use gtm_sim::samples::relaxed_box_packing;
+use gtm_sim::{BondChoice, SimSettings, Simulation};
+
+const MM: f64 = 1e-3;
+
+fn specimen() -> Simulation {
+    let size = Vec3::new(6.0, 6.0, 12.0) * MM;
+    let (pos, rad) = relaxed_box_packing(1300, size, 0.3 * MM, 0.5 * MM, 3, 40);
+    let axis = Vec3::new(3.0, 3.0, 0.0) * MM;
+    let mut p = ParticleStore::new();
+    for (x, r) in pos.iter().zip(&rad) {
+        let d = *x - axis;
+        if (d.x * d.x + d.y * d.y).sqrt() + r <= 3.0 * MM {
+            p.push(*x, *r, 2650.0, 0).unwrap();
+        }
+    }
+    let mat = Material {
+        name: "rock".into(),
+        density_kg_m3: 2650.0,
+        effective_modulus_pa: 20e9,
+        stiffness_ratio: 1.5,
+        friction: 0.5,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let settings = SimSettings {
+        local_damping: 0.7,
+        record_cracks: true,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
+    let radius = sim.particles.radius.clone();
+    let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
+    sim.install_bonds(0.05 * 0.3 * MM, |c| {
+        let fj = FlatJointParams::ball_ball(
+            20e9,
+            1.5,
+            radius[c.i],
+            radius[c.j],
+            1.0,
+            0.5,
+            strength,
+            1,
+            3,
+            Microstructure::Bonded,
+        )
+        .unwrap();
+        Some((BondChoice::FlatJoint(fj), 0))
+    })
+    .unwrap();
+    sim
+}
+
+#[test]
+fn uniaxial_test_peaks_and_stops_after_the_peak() {
+    let mut sim = specimen();
+    assert!(sim.particles.len() > 400, "{}", sim.particles.len());
+    let settings = UniaxialSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        ..Default::default()
+    };
+    let r = run_uniaxial(&mut sim, &settings, |_, _| {}).unwrap();
+    assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
+    let pk = peak(&r.curve);
+    assert!(pk.sigma1_pa > 1e6, "peak {:e} Pa", pk.sigma1_pa);
+    // The last sample is below 80 % of the peak, the ones before the peak rose.
+    let last = *r.curve.axial_stress_pa().last().unwrap();
+    assert!(last < 0.8 * pk.sigma1_pa);
+    let m = elastic_moduli(&r.curve, StressBasis::Axial, ModulusWindow::default()).unwrap();
+    // A flat-jointed packing of E_c = 20 GPa: the macroscopic modulus is of that order.
+    assert!(
+        m.tangent_modulus_pa > 2e9 && m.tangent_modulus_pa < 60e9,
+        "E {:e}",
+        m.tangent_modulus_pa
+    );
+    assert!(
+        m.poisson_ratio > -0.1 && m.poisson_ratio < 0.5,
+        "nu {}",
+        m.poisson_ratio
+    );
+    // Crack categories add up to the simulation's own break count, and the log agrees.
+    let counts = CrackCounts::from_records(&sim.cracks);
+    counts.check().unwrap();
+    assert!(counts.matches_break_counts(&sim.breaks));
+    assert_eq!(counts.total, sim.breaks.total());
+    assert!(counts.intra_grain_tensile + counts.intra_grain_shear > 0);
+    assert_eq!(*r.curve.crack_count().last().unwrap(), counts.total);
+    eprintln!(
+        "UCS {:.2} MPa at eps_a {:.4e}, E {:.2} GPa, nu {:.3}, {} cracks, {} steps, quasi-static max ratio {:.3e}",
+        pk.sigma1_pa / 1e6,
+        pk.axial_strain,
+        m.tangent_modulus_pa / 1e9,
+        m.poisson_ratio,
+        counts.total,
+        r.steps,
+        r.quasi_static.max_ratio
+    );
+}
