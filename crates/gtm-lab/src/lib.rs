@@ -1,4 +1,4 @@
-//! `gtm-lab`: the virtual laboratory: test protocols (so far the uniaxial test, [`uniaxial`]) and
+//! `gtm-lab`: the virtual laboratory: test protocols (so far uniaxial compression and direct tension) and
 //! the analysis of their results.
 //!
 //! Pure functions over sampled curves and crack logs; no I/O, no printing.
@@ -27,6 +27,7 @@
 //!   ([`fit_hoek_brown`]), the linear σci law ([`fit_linear_threshold`], Eq. 11/13) and
 //!   [`tensile_strength_from_hb`].
 //! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
+//! - [`tension`]: the direct tension protocol with end grips ([`run_direct_tension`]).
 //! - [`units`]: Pa ↔ MPa/GPa.
 
 #![warn(missing_docs)]
@@ -35,6 +36,7 @@ pub mod analysis;
 pub mod cracks;
 pub mod curve;
 pub mod hoek_brown;
+pub mod tension;
 pub mod uniaxial;
 pub mod units;
 
@@ -55,4 +57,5 @@ pub use hoek_brown::{
     fit_hoek_brown, fit_linear_threshold, tensile_strength_from_hb, HbFitMethod, HbFitMode,
     HbWarning, HoekBrown, HoekBrownFit, LinearFit,
 };
+pub use tension::{run_direct_tension, TensionResult, TensionSettings};
 pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialSettings};

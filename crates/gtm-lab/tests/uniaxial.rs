@@ -1,11 +1,14 @@
-//! The uniaxial protocol on a small flat-jointed cylinder (about 700 spheres): it loads, peaks,
-//! stops after the peak, and its analysis is consistent. Runs in seconds.
+//! The uniaxial and direct-tension protocols on a small flat-jointed cylinder (about 700 spheres):
+//! each loads, peaks, stops after the peak, and its analysis is consistent. Runs in seconds.
 
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
 use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
-use gtm_lab::{elastic_moduli, peak, run_uniaxial, CrackCounts, ModulusWindow, StopReason};
+use gtm_lab::{
+    elastic_moduli, peak, run_direct_tension, run_uniaxial, CrackCounts, ModulusWindow, StopReason,
+    TensionSettings,
+};
 use gtm_lab::{StressBasis, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{BondChoice, SimSettings, Simulation};
@@ -107,5 +110,35 @@ fn uniaxial_test_peaks_and_stops_after_the_peak() {
         counts.total,
         r.steps,
         r.quasi_static.max_ratio
+    );
+}
+
+#[test]
+fn direct_tension_peaks_below_the_compressive_strength() {
+    let mut sim = specimen();
+    let settings = TensionSettings {
+        grip_thickness_m: 2.0 * MM,
+        grip_speed_m_s: 0.05,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        ..Default::default()
+    };
+    let r = run_direct_tension(&mut sim, &settings, |_, _| {}).unwrap();
+    assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
+    assert!(r.grip_particles.0 > 10 && r.grip_particles.1 > 10);
+    // Tensile: positive, of the order of the bond tensile strength (10 MPa) divided by a few.
+    let ts = r.tensile_strength_pa;
+    assert!(ts > 0.2e6 && ts < 10e6, "TS {ts:e} Pa");
+    let counts = CrackCounts::from_records(&sim.cracks);
+    counts.check().unwrap();
+    assert!(counts.tensile() > counts.shear(), "{counts:?}");
+    assert_eq!(*r.crack_count.last().unwrap(), counts.total);
+    eprintln!(
+        "direct tension: TS {:.3} MPa, {} cracks ({} tensile), {} steps",
+        ts / 1e6,
+        counts.total,
+        counts.tensile(),
+        r.steps
     );
 }
