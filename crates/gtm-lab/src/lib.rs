@@ -1,4 +1,4 @@
-//! `gtm-lab`: the virtual laboratory: test protocols (so far uniaxial compression and direct tension) and
+//! `gtm-lab`: the virtual laboratory: test protocols (uniaxial and triaxial compression, direct tension) and
 //! the analysis of their results.
 //!
 //! Pure functions over sampled curves and crack logs; no I/O, no printing.
@@ -28,6 +28,7 @@
 //!   [`tensile_strength_from_hb`].
 //! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
 //! - [`tension`]: the direct tension protocol with end grips ([`run_direct_tension`]).
+//! - [`triaxial`]: the triaxial protocol with a servo-controlled cylindrical wall ([`run_triaxial`]).
 //! - [`units`]: Pa ↔ MPa/GPa.
 
 #![warn(missing_docs)]
@@ -37,6 +38,7 @@ pub mod cracks;
 pub mod curve;
 pub mod hoek_brown;
 pub mod tension;
+pub mod triaxial;
 pub mod uniaxial;
 pub mod units;
 
@@ -58,4 +60,5 @@ pub use hoek_brown::{
     HbWarning, HoekBrown, HoekBrownFit, LinearFit,
 };
 pub use tension::{run_direct_tension, TensionResult, TensionSettings};
+pub use triaxial::{run_triaxial, TriaxialResult, TriaxialSettings};
 pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialSettings};

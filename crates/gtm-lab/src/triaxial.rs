@@ -1,0 +1,267 @@
+//! Triaxial compression protocol (physics.md §5) as a state machine over a [`Simulation`].
+//!
+//! 1. **Hydrostatic stage.** A frictionless cylindrical wall (inside of a cylinder about the
+//!    specimen's z axis) and two platens are stress servos at the confining stress σ3
+//!    (`v = G (σ_target − σ)`, physics.md §5). The stage ends when the three wall stresses are within
+//!    `hydrostatic_tolerance` of σ3 and the unbalanced-force ratio is below 1e-3.
+//! 2. **Axial stage.** The platens approach at a ramped constant speed while the cylinder wall keeps
+//!    servoing σ3. Axial stress `σ1 = ½(|F_top,z| + |F_bottom,z|)/(π R_w²)` over the current wall
+//!    radius `R_w`; axial strain from the platen gap, lateral strain `ε_l = −(R_w − R_w0)/R_w0`
+//!    (contraction-positive), both counted from the start of the axial stage; the confining stress
+//!    felt by the wall is recorded at every sample.
+//! 3. Stops when, after at least one break, the deviatoric stress `q = σ1 − σ3` falls below
+//!    `stop_fraction` of its peak, or at `max_steps`.
+
+use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::curve::TestCurve;
+use crate::uniaxial::StopReason;
+use gtm_core::error::{require_non_negative, require_positive, require_range};
+use gtm_core::material::ContactMaterial;
+use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_geom::walls::WallShape;
+use gtm_integrate::wall::WallMotion;
+use gtm_sim::{Simulation, Wall};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the triaxial test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TriaxialSettings {
+    /// Confining stress σ3 \[Pa\].
+    pub confining_stress_pa: Real,
+    /// Speed of each platen in the axial stage \[m/s\].
+    pub platen_speed_m_s: Real,
+    /// Steps of the velocity ramp.
+    pub ramp_steps: u64,
+    /// Largest servo speed of the walls \[m/s\].
+    pub servo_max_speed_m_s: Real,
+    /// Relative tolerance on σ3 that ends the hydrostatic stage \[-\].
+    pub hydrostatic_tolerance: Real,
+    /// Step budget of the hydrostatic stage.
+    pub hydrostatic_max_steps: u64,
+    /// Post-peak stop fraction on the deviatoric stress \[-\].
+    pub stop_fraction: Real,
+    /// Step budget of the axial stage.
+    pub max_steps: u64,
+    /// Steps between samples.
+    pub sample_interval_steps: u64,
+    /// Effective modulus of the wall contacts \[Pa\].
+    pub wall_modulus_pa: Real,
+}
+
+impl Default for TriaxialSettings {
+    fn default() -> Self {
+        TriaxialSettings {
+            confining_stress_pa: 10e6,
+            platen_speed_m_s: 0.02,
+            ramp_steps: 2000,
+            servo_max_speed_m_s: 0.05,
+            hydrostatic_tolerance: 0.01,
+            hydrostatic_max_steps: 200_000,
+            stop_fraction: 0.8,
+            max_steps: 2_000_000,
+            sample_interval_steps: 50,
+            wall_modulus_pa: 60e9,
+        }
+    }
+}
+
+/// What a triaxial test produced.
+#[derive(Debug, Clone)]
+pub struct TriaxialResult {
+    /// The sampled curve of the axial stage (σ1, ε_a, ε_l, cracks, σ3).
+    pub curve: TestCurve,
+    /// Confining stress felt by the cylinder wall per sample \[Pa\].
+    pub confinement_pa: Vec<Real>,
+    /// Largest relative deviation of the confinement from σ3 during the axial stage \[-\].
+    pub confinement_max_error: Real,
+    /// Steps of the hydrostatic stage.
+    pub hydrostatic_steps: u64,
+    /// Breaks during the hydrostatic stage.
+    pub hydrostatic_breaks: u64,
+    /// Steps of the axial stage.
+    pub steps: u64,
+    /// How quasi-static the axial stage stayed.
+    pub quasi_static: QuasiStatic,
+    /// Why it ended.
+    pub stop: StopReason,
+}
+
+/// Run a triaxial test along z (see the module docs). `progress(step, q_pa)` at every sample.
+pub fn run_triaxial(
+    sim: &mut Simulation,
+    s: &TriaxialSettings,
+    mut progress: impl FnMut(u64, Real),
+) -> Result<TriaxialResult> {
+    require_non_negative("triaxial.confining_stress_pa", s.confining_stress_pa)?;
+    require_positive("triaxial.platen_speed_m_s", s.platen_speed_m_s)?;
+    require_positive("triaxial.servo_max_speed_m_s", s.servo_max_speed_m_s)?;
+    require_range("triaxial.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
+    require_positive("triaxial.hydrostatic_tolerance", s.hydrostatic_tolerance)?;
+    if s.sample_interval_steps == 0 {
+        return Err(GtmError::invalid(
+            "triaxial.sample_interval_steps",
+            0,
+            "must be at least 1",
+        ));
+    }
+    let p = &sim.particles;
+    let n = p.len();
+    let centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n.max(1) as Real;
+    let mut zmin = Real::INFINITY;
+    let mut zmax = Real::NEG_INFINITY;
+    let mut rho_max: Real = 0.0;
+    for i in 0..n {
+        zmin = zmin.min(p.pos[i].z - p.radius[i]);
+        zmax = zmax.max(p.pos[i].z + p.radius[i]);
+        let d = p.pos[i] - centre;
+        rho_max = rho_max.max((d.x * d.x + d.y * d.y).sqrt() + p.radius[i]);
+    }
+    let wm = ContactMaterial {
+        effective_modulus: s.wall_modulus_pa,
+        stiffness_ratio: 1.0,
+        friction: 0.0,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let servo = WallMotion::Servo {
+        target_stress_pa: s.confining_stress_pa,
+        relaxation: 0.5,
+        max_speed_m_s: s.servo_max_speed_m_s,
+    };
+    let lateral = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "confinement",
+        WallShape::CylinderInside {
+            base: Vec3::new(centre.x, centre.y, 0.0),
+            axis: Vec3::Z,
+            radius: rho_max,
+        },
+        servo,
+        wm,
+    ));
+    let bottom = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_bottom",
+        WallShape::Plane {
+            point: Vec3::new(centre.x, centre.y, zmin),
+            normal: Vec3::Z,
+        },
+        servo,
+        wm,
+    ));
+    let top = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_top",
+        WallShape::Plane {
+            point: Vec3::new(centre.x, centre.y, zmax),
+            normal: -Vec3::Z,
+        },
+        servo,
+        wm,
+    ));
+    sim.invalidate();
+    // Hydrostatic stage.
+    let s3 = s.confining_stress_pa;
+    let breaks_start = sim.breaks.total();
+    let mut hydro = 0u64;
+    loop {
+        sim.step()?;
+        hydro += 1;
+        if hydro % s.sample_interval_steps == 0 {
+            let ok = [lateral, bottom, top].iter().all(|&w| {
+                (sim.walls[w].stress() - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0)
+            });
+            if ok && sim.unbalanced_force_ratio() < 1e-3 {
+                break;
+            }
+        }
+        if hydro >= s.hydrostatic_max_steps {
+            return Err(GtmError::invalid(
+                "triaxial.hydrostatic_max_steps",
+                s.hydrostatic_max_steps,
+                format!(
+                    "the hydrostatic stage did not reach {:e} Pa within this many steps (wall stresses {:e}, {:e}, {:e} Pa)",
+                    s3,
+                    sim.walls[lateral].stress(),
+                    sim.walls[bottom].stress(),
+                    sim.walls[top].stress()
+                ),
+            ));
+        }
+    }
+    // Axial stage.
+    sim.walls[bottom].motion = WallMotion::Velocity {
+        velocity_m_s: Vec3::ZERO,
+    };
+    sim.walls[top].motion = WallMotion::Velocity {
+        velocity_m_s: Vec3::ZERO,
+    };
+    let plane_z = |w: &Wall| match w.shape {
+        WallShape::Plane { point, .. } => point.z,
+        _ => 0.0,
+    };
+    let radius_of = |w: &Wall| match w.shape {
+        WallShape::CylinderInside { radius, .. } => radius,
+        _ => 0.0,
+    };
+    let h0 = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
+    let rw0 = radius_of(&sim.walls[lateral]);
+    let breaks0 = sim.breaks.total();
+    let (mut ea, mut el, mut s1, mut cc, mut conf, mut means) = (
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+        Vec::new(),
+    );
+    let mut q = Vec::new();
+    let mut stop = StopReason::MaxSteps;
+    let mut steps = 0u64;
+    while steps < s.max_steps {
+        let ramp = ((steps + 1) as Real / s.ramp_steps.max(1) as Real).min(1.0);
+        let v = s.platen_speed_m_s * ramp;
+        sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
+        sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
+        sim.step()?;
+        steps += 1;
+        if steps % s.sample_interval_steps != 0 {
+            continue;
+        }
+        let h = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
+        let rw = radius_of(&sim.walls[lateral]);
+        let area = std::f64::consts::PI * rw * rw;
+        let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
+        let sigma1 = f / area;
+        ea.push((h0 - h) / h0);
+        el.push(-(rw - rw0) / rw0);
+        s1.push(sigma1);
+        q.push(sigma1 - s3);
+        cc.push(sim.breaks.total() - breaks0);
+        conf.push(sim.walls[lateral].stress());
+        means.push(sim.force_means());
+        progress(steps, sigma1 - s3);
+        if cc.last().is_some_and(|&c| c > 0) && post_peak_below(&q, s.stop_fraction) {
+            stop = StopReason::PostPeak;
+            break;
+        }
+    }
+    let err = conf
+        .iter()
+        .map(|c| (c - s3).abs() / s3.max(1.0))
+        .fold(0.0, Real::max);
+    let curve = TestCurve::new(ea, el, s1, s3, cc)?;
+    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
+    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+    Ok(TriaxialResult {
+        curve,
+        confinement_pa: conf,
+        confinement_max_error: err,
+        hydrostatic_steps: hydro,
+        hydrostatic_breaks: breaks0 - breaks_start,
+        steps,
+        quasi_static: qs,
+        stop,
+    })
+}
