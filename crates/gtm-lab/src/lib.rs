@@ -1,4 +1,4 @@
-//! `gtm-lab`: the virtual laboratory: test protocols (uniaxial and triaxial compression, direct tension) and
+//! `gtm-lab`: the virtual laboratory: test protocols (uniaxial and triaxial compression, direct tension, Brazilian) and
 //! the analysis of their results.
 //!
 //! Pure functions over sampled curves and crack logs; no I/O, no printing.
@@ -28,12 +28,14 @@
 //!   [`tensile_strength_from_hb`].
 //! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
 //! - [`tension`]: the direct tension protocol with end grips ([`run_direct_tension`]).
+//! - [`brazilian`]: the Brazilian disc test ([`run_brazilian`], `σ_t = 2F/(πDt)`).
 //! - [`triaxial`]: the triaxial protocol with a servo-controlled cylindrical wall ([`run_triaxial`]).
 //! - [`units`]: Pa ↔ MPa/GPa.
 
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod brazilian;
 pub mod cracks;
 pub mod curve;
 pub mod hoek_brown;
@@ -51,6 +53,7 @@ pub use analysis::{
     DEFAULT_CVS_TOLERANCE, DEFAULT_QUASI_STATIC_LIMIT, DEFAULT_SECANT_TOLERANCE,
     DEFAULT_STOP_FRACTION,
 };
+pub use brazilian::{run_brazilian, BrazilianResult, BrazilianSettings};
 pub use cracks::{
     counts_until, crack_count_at_steps, CrackCategory, CrackClock, CrackCounts, ModeCounts,
 };

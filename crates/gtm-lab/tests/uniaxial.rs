@@ -9,23 +9,40 @@ use gtm_lab::{
     elastic_moduli, peak, run_direct_tension, run_uniaxial, CrackCounts, ModulusWindow, StopReason,
     TensionSettings,
 };
-use gtm_lab::{run_triaxial, TriaxialSettings};
+use gtm_lab::{run_brazilian, run_triaxial, BrazilianSettings, TriaxialSettings};
 use gtm_lab::{StressBasis, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{BondChoice, SimSettings, Simulation};
 
 const MM: f64 = 1e-3;
 
+/// A cylinder of radius 3 mm and length 12 mm along z cut out of a relaxed box packing, fully
+/// flat-jointed.
 fn specimen() -> Simulation {
     let size = Vec3::new(6.0, 6.0, 12.0) * MM;
     let (pos, rad) = relaxed_box_packing(1300, size, 0.3 * MM, 0.5 * MM, 3, 40);
     let axis = Vec3::new(3.0, 3.0, 0.0) * MM;
+    bonded(pos.iter().zip(&rad).filter(|(x, r)| {
+        let d = **x - axis;
+        (d.x * d.x + d.y * d.y).sqrt() + **r <= 3.0 * MM
+    }))
+}
+
+/// A disc of diameter 10 mm and thickness 4 mm (axis x) cut out of a relaxed box packing.
+fn disc() -> Simulation {
+    let size = Vec3::new(4.0, 10.0, 10.0) * MM;
+    let (pos, rad) = relaxed_box_packing(1400, size, 0.3 * MM, 0.5 * MM, 5, 40);
+    let axis = Vec3::new(0.0, 5.0, 5.0) * MM;
+    bonded(pos.iter().zip(&rad).filter(|(x, r)| {
+        let d = **x - axis;
+        (d.y * d.y + d.z * d.z).sqrt() + **r <= 5.0 * MM
+    }))
+}
+
+fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation {
     let mut p = ParticleStore::new();
-    for (x, r) in pos.iter().zip(&rad) {
-        let d = *x - axis;
-        if (d.x * d.x + d.y * d.y).sqrt() + r <= 3.0 * MM {
-            p.push(*x, *r, 2650.0, 0).unwrap();
-        }
+    for (x, r) in spheres {
+        p.push(*x, *r, 2650.0, 0).unwrap();
     }
     let mat = Material {
         name: "rock".into(),
@@ -177,5 +194,40 @@ fn triaxial_test_holds_the_confinement_and_is_stronger_than_uniaxial() {
         r.confinement_max_error < 0.02,
         "{}",
         r.confinement_max_error
+    );
+}
+
+#[test]
+fn brazilian_disc_gives_an_indirect_tensile_strength() {
+    let mut sim = disc();
+    let settings = BrazilianSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        ..Default::default()
+    };
+    let r = run_brazilian(&mut sim, &settings, |_, _| {}).unwrap();
+    assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
+    assert!(
+        (r.diameter_m - 10.0 * MM).abs() < 1.0 * MM,
+        "{}",
+        r.diameter_m
+    );
+    let ts = r.tensile_strength_pa;
+    assert!(ts > 0.2e6 && ts < 20e6, "TS {ts:e} Pa");
+    let fmax = r.force_n.iter().copied().fold(0.0, f64::max);
+    approx::assert_relative_eq!(
+        ts,
+        2.0 * fmax / (std::f64::consts::PI * r.diameter_m * r.thickness_m),
+        max_relative = 1e-12
+    );
+    eprintln!(
+        "Brazilian: TS {:.3} MPa, D {:.2} mm, t {:.2} mm, {} steps",
+        ts / 1e6,
+        r.diameter_m / MM,
+        r.thickness_m / MM,
+        r.steps
     );
 }

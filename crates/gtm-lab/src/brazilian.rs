@@ -1,0 +1,169 @@
+//! Brazilian (diametral compression) protocol (physics.md §5) over a [`Simulation`].
+//!
+//! A disc whose axis is x lies between two frictionless platens normal to z that approach with a
+//! ramped constant speed. The indirect tensile strength is `σ_t = 2 F / (π D t)` at the peak
+//! platen force `F = ½(|F_top,z| + |F_bottom,z|)`, with `D` the disc diameter (its z extent) and `t`
+//! its thickness (x extent). Stops once at least one bond broke and the force fell below
+//! `stop_fraction` of its peak, or at `max_steps`.
+
+use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::uniaxial::StopReason;
+use gtm_core::error::{require_positive, require_range};
+use gtm_core::material::ContactMaterial;
+use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_geom::walls::WallShape;
+use gtm_integrate::wall::WallMotion;
+use gtm_sim::{Simulation, Wall};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the Brazilian test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BrazilianSettings {
+    /// Speed of each platen \[m/s\].
+    pub platen_speed_m_s: Real,
+    /// Steps of the velocity ramp.
+    pub ramp_steps: u64,
+    /// Post-peak stop fraction \[-\].
+    pub stop_fraction: Real,
+    /// Upper bound on the steps.
+    pub max_steps: u64,
+    /// Steps between samples.
+    pub sample_interval_steps: u64,
+    /// Effective modulus of the platen contacts \[Pa\].
+    pub platen_modulus_pa: Real,
+}
+
+impl Default for BrazilianSettings {
+    fn default() -> Self {
+        BrazilianSettings {
+            platen_speed_m_s: 0.02,
+            ramp_steps: 2000,
+            stop_fraction: 0.8,
+            max_steps: 2_000_000,
+            sample_interval_steps: 50,
+            platen_modulus_pa: 60e9,
+        }
+    }
+}
+
+/// What a Brazilian test produced.
+#[derive(Debug, Clone)]
+pub struct BrazilianResult {
+    /// Platen displacement (sum of both) per sample \[m\].
+    pub displacement_m: Vec<Real>,
+    /// Platen force per sample \[N\].
+    pub force_n: Vec<Real>,
+    /// Breaks since the start, per sample.
+    pub crack_count: Vec<u64>,
+    /// Indirect tensile strength `2F/(πDt)` at the peak force \[Pa\].
+    pub tensile_strength_pa: Real,
+    /// Disc diameter and thickness \[m\].
+    pub diameter_m: Real,
+    /// Disc thickness \[m\].
+    pub thickness_m: Real,
+    /// How quasi-static the test stayed.
+    pub quasi_static: QuasiStatic,
+    /// Steps of the test.
+    pub steps: u64,
+    /// Why it ended.
+    pub stop: StopReason,
+}
+
+/// Run a Brazilian test on the disc in `sim` (axis x, loaded along z).
+pub fn run_brazilian(
+    sim: &mut Simulation,
+    s: &BrazilianSettings,
+    mut progress: impl FnMut(u64, Real),
+) -> Result<BrazilianResult> {
+    require_positive("brazilian.platen_speed_m_s", s.platen_speed_m_s)?;
+    require_range("brazilian.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
+    require_positive("brazilian.platen_modulus_pa", s.platen_modulus_pa)?;
+    if s.sample_interval_steps == 0 {
+        return Err(GtmError::invalid(
+            "brazilian.sample_interval_steps",
+            0,
+            "must be at least 1",
+        ));
+    }
+    let p = &sim.particles;
+    let n = p.len();
+    let (mut lo, mut hi) = (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY));
+    for i in 0..n {
+        lo = lo.min(p.pos[i] - Vec3::splat(p.radius[i]));
+        hi = hi.max(p.pos[i] + Vec3::splat(p.radius[i]));
+    }
+    let diameter = hi.z - lo.z;
+    let thickness = hi.x - lo.x;
+    let c = 0.5 * (lo + hi);
+    let pm = ContactMaterial {
+        effective_modulus: s.platen_modulus_pa,
+        stiffness_ratio: 1.0,
+        friction: 0.0,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let bottom = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_bottom",
+        WallShape::Plane {
+            point: Vec3::new(c.x, c.y, lo.z),
+            normal: Vec3::Z,
+        },
+        WallMotion::Fixed,
+        pm,
+    ));
+    let top = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_top",
+        WallShape::Plane {
+            point: Vec3::new(c.x, c.y, hi.z),
+            normal: -Vec3::Z,
+        },
+        WallMotion::Fixed,
+        pm,
+    ));
+    sim.invalidate();
+    let breaks0 = sim.breaks.total();
+    let (mut disp, mut force, mut cracks, mut means) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut travel = 0.0;
+    let mut stop = StopReason::MaxSteps;
+    let mut steps = 0u64;
+    while steps < s.max_steps {
+        let ramp = ((steps + 1) as Real / s.ramp_steps.max(1) as Real).min(1.0);
+        let v = s.platen_speed_m_s * ramp;
+        sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
+        sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
+        sim.step()?;
+        travel += 2.0 * v * sim.dt;
+        steps += 1;
+        if steps % s.sample_interval_steps != 0 {
+            continue;
+        }
+        let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
+        disp.push(travel);
+        force.push(f);
+        cracks.push(sim.breaks.total() - breaks0);
+        means.push(sim.force_means());
+        progress(steps, f);
+        if cracks.last().is_some_and(|&k| k > 0) && post_peak_below(&force, s.stop_fraction) {
+            stop = StopReason::PostPeak;
+            break;
+        }
+    }
+    let fmax = force.iter().copied().fold(0.0, Real::max);
+    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
+    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+    Ok(BrazilianResult {
+        displacement_m: disp,
+        force_n: force,
+        crack_count: cracks,
+        tensile_strength_pa: 2.0 * fmax / (std::f64::consts::PI * diameter * thickness),
+        diameter_m: diameter,
+        thickness_m: thickness,
+        quasi_static: qs,
+        steps,
+        stop,
+    })
+}
