@@ -80,6 +80,27 @@ fn same_seed_same_specimen_bit_for_bit() {
 }
 
 #[test]
+fn small_specimen_reaches_sigma0_without_floaters() {
+    let p = packed();
+    eprintln!(
+        "{} particles, sigma {:.4e} / {:.4e}, walls {:?}, ufr {:.2e}, enlarged {} removed {} left {}, scale {:.4} vessel {:.4}, {} steps, {:.1} s",
+        p.particles.len(), p.isotropic_stress_pa, p.target_stress_pa, p.wall_stress_pa,
+        p.unbalanced_force_ratio, p.floaters_enlarged, p.floaters_removed, p.floaters_left,
+        p.radius_scale, p.vessel_scale, p.dem_steps, p.time_s
+    );
+    assert!((p.isotropic_stress_pa / p.target_stress_pa - 1.0).abs() <= 0.05);
+    for (name, s) in &p.wall_stress_pa {
+        assert!((s / p.target_stress_pa - 1.0).abs() <= 0.1, "{name} {s}");
+    }
+    assert_eq!(p.floaters_left, 0);
+    assert!(
+        p.floaters_removed * 10 <= p.created,
+        "{}",
+        p.floaters_removed
+    );
+}
+
+#[test]
 fn pack_is_deterministic() {
     let a = pack(&rock(), &vessel(), 7, &mut |_, _| {}).unwrap();
     assert_eq!(a.particles, packed().particles);
