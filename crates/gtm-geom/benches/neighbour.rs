@@ -10,8 +10,8 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gtm_core::{Real, Vec3};
+use gtm_geom::samples::relaxed_box_packing;
 use gtm_geom::{space_filling_order, BroadPhaseKind, NeighbourList};
-use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -20,49 +20,16 @@ const MM: Real = 1e-3;
 const SKIN: Real = 0.05 * MM;
 const SWEEPS: usize = 150;
 
-/// Random positions, then `SWEEPS` Jacobi sweeps: every overlapping pair pushes both spheres
-/// apart by half the overlap along the centre line (all displacements from the same state,
-/// applied together), and centres are clamped into the box.
+/// The reference packing (`gtm_geom::samples::relaxed_box_packing`, seed 42, `SWEEPS` sweeps).
 fn packing() -> (Vec<Vec3>, Vec<Real>) {
     let t0 = Instant::now();
-    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(42);
     let size = Vec3::new(25.0, 25.0, 50.0) * MM;
-    let radius: Vec<Real> = (0..N)
-        .map(|_| rng.random_range(0.35 * MM..=0.58 * MM))
-        .collect();
-    let mut pos: Vec<Vec3> = (0..N)
-        .map(|_| {
-            Vec3::new(
-                rng.random_range(0.0..size.x),
-                rng.random_range(0.0..size.y),
-                rng.random_range(0.0..size.z),
-            )
-        })
-        .collect();
-    let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 0.0);
-    let mut disp = vec![Vec3::ZERO; N];
-    for _ in 0..SWEEPS {
-        nl.rebuild(&pos, &radius);
-        disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
-        for &[i, j] in nl.candidates() {
-            let (i, j) = (i as usize, j as usize);
-            let d = pos[j] - pos[i];
-            let dist = d.length();
-            let overlap = radius[i] + radius[j] - dist;
-            if overlap > 0.0 && dist > 0.0 {
-                let push = d * (0.5 * overlap / dist);
-                disp[i] -= push;
-                disp[j] += push;
-            }
-        }
-        for ((p, d), &r) in pos.iter_mut().zip(&disp).zip(&radius) {
-            *p = (*p + *d).clamp(Vec3::splat(r), size - Vec3::splat(r));
-        }
-    }
+    let (pos, radius) = relaxed_box_packing(N, size, 0.35 * MM, 0.58 * MM, 42, SWEEPS);
     let solid: Real = radius
         .iter()
         .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
         .sum();
+    let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 0.0);
     nl.rebuild(&pos, &radius);
     eprintln!(
         "setup: {N} spheres, solid fraction {:.3}, {} overlapping pairs after {SWEEPS} sweeps, {:.2} s",

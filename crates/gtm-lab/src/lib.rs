@@ -38,6 +38,7 @@ pub mod analysis;
 pub mod brazilian;
 pub mod cracks;
 pub mod curve;
+pub mod extent;
 pub mod hoek_brown;
 pub mod tension;
 pub mod triaxial;

@@ -12,6 +12,7 @@
 //!   the peak, or at `max_steps`. The peak is the tensile strength.
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::extent::CylinderExtent;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::particles::Motion;
@@ -90,16 +91,8 @@ pub fn run_direct_tension(
     }
     let p = &sim.particles;
     let n = p.len();
-    let centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n.max(1) as Real;
-    let mut zmin = Real::INFINITY;
-    let mut zmax = Real::NEG_INFINITY;
-    let mut rho_max: Real = 0.0;
-    for i in 0..n {
-        zmin = zmin.min(p.pos[i].z - p.radius[i]);
-        zmax = zmax.max(p.pos[i].z + p.radius[i]);
-        let d = p.pos[i] - centre;
-        rho_max = rho_max.max((d.x * d.x + d.y * d.y).sqrt() + p.radius[i]);
-    }
+    let ext = CylinderExtent::of(p);
+    let (zmin, zmax, rho_max) = (ext.z_min, ext.z_max, ext.radius);
     if 2.0 * s.grip_thickness_m >= zmax - zmin {
         return Err(GtmError::invalid(
             "tension.grip_thickness_m",

@@ -14,6 +14,7 @@
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
 use crate::curve::TestCurve;
+use crate::extent::CylinderExtent;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::material::ContactMaterial;
@@ -105,18 +106,8 @@ pub fn run_triaxial(
             "must be at least 1",
         ));
     }
-    let p = &sim.particles;
-    let n = p.len();
-    let centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n.max(1) as Real;
-    let mut zmin = Real::INFINITY;
-    let mut zmax = Real::NEG_INFINITY;
-    let mut rho_max: Real = 0.0;
-    for i in 0..n {
-        zmin = zmin.min(p.pos[i].z - p.radius[i]);
-        zmax = zmax.max(p.pos[i].z + p.radius[i]);
-        let d = p.pos[i] - centre;
-        rho_max = rho_max.max((d.x * d.x + d.y * d.y).sqrt() + p.radius[i]);
-    }
+    let ext = CylinderExtent::of(&sim.particles);
+    let (centre, zmin, zmax, rho_max) = (ext.centre, ext.z_min, ext.z_max, ext.radius);
     let wm = ContactMaterial {
         effective_modulus: s.wall_modulus_pa,
         stiffness_ratio: 1.0,

@@ -18,6 +18,7 @@
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
 use crate::curve::TestCurve;
+use crate::extent::CylinderExtent;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::material::ContactMaterial;
 use gtm_core::{GtmError, Real, Result, Vec3};
@@ -127,18 +128,9 @@ pub fn run_uniaxial(
         ));
     }
     let n = p.len();
-    let centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n as Real;
-    let mut zmin = Real::INFINITY;
-    let mut zmax = Real::NEG_INFINITY;
-    let mut rho_max: Real = 0.0;
-    let mut r_max: Real = 0.0;
-    for i in 0..n {
-        zmin = zmin.min(p.pos[i].z - p.radius[i]);
-        zmax = zmax.max(p.pos[i].z + p.radius[i]);
-        let d = p.pos[i] - centre;
-        rho_max = rho_max.max((d.x * d.x + d.y * d.y).sqrt() + p.radius[i]);
-        r_max = r_max.max(p.radius[i]);
-    }
+    let ext = CylinderExtent::of(p);
+    let (centre, zmin, zmax, r_max) = (ext.centre, ext.z_min, ext.z_max, ext.r_max);
+    let rho_max = ext.radius;
     let h0 = zmax - zmin;
     let r0 = rho_max;
     let zmid = 0.5 * (zmin + zmax);

@@ -8,13 +8,14 @@ pub mod bucket;
 pub mod cracks;
 pub mod energy;
 pub mod packing;
-pub mod samples;
 pub mod scatter;
 pub mod sim;
 pub mod wall;
 
 pub use cracks::{BondLaw, BreakCounts, CrackRecord};
 pub use energy::EnergyLedger;
+/// The reference relaxed packing (re-exported from `gtm-geom`).
+pub use gtm_geom::samples;
 pub use scatter::StrengthScatter;
 pub use sim::{BondCandidate, BondChoice, Sample, SimSettings, Simulation};
 pub use wall::{Wall, WallArea};

@@ -7,9 +7,9 @@
 //! spheres of 0.35–0.58 mm in 25 × 25 × 50 mm) and keeps small residual overlaps, so that it has
 //! ~2 contacts per sphere — a stand-in for a compacted specimen that builds in about a second.
 
+use crate::neighbour::{BroadPhaseKind, NeighbourList};
 use gtm_core::rng::rng_from_seed;
 use gtm_core::{Real, Vec3};
-use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
 use rand::RngExt;
 
 /// `n` spheres relaxed by `sweeps` Jacobi sweeps in the box `[0, size]` (see the module docs).
