@@ -7,13 +7,12 @@
 //! `stop_fraction` of its peak, or at `max_steps`.
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::extent::{add_platens, frictionless_wall, ramped_speed};
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
-use gtm_core::material::ContactMaterial;
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
-use gtm_sim::{Simulation, Wall};
+use gtm_sim::Simulation;
 use serde::{Deserialize, Serialize};
 
 /// Settings of the Brazilian test.
@@ -96,33 +95,8 @@ pub fn run_brazilian(
     let diameter = hi.z - lo.z;
     let thickness = hi.x - lo.x;
     let c = 0.5 * (lo + hi);
-    let pm = ContactMaterial {
-        effective_modulus: s.platen_modulus_pa,
-        stiffness_ratio: 1.0,
-        friction: 0.0,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
-    let bottom = sim.walls.len();
-    sim.walls.push(Wall::new(
-        "platen_bottom",
-        WallShape::Plane {
-            point: Vec3::new(c.x, c.y, lo.z),
-            normal: Vec3::Z,
-        },
-        WallMotion::Fixed,
-        pm,
-    ));
-    let top = sim.walls.len();
-    sim.walls.push(Wall::new(
-        "platen_top",
-        WallShape::Plane {
-            point: Vec3::new(c.x, c.y, hi.z),
-            normal: -Vec3::Z,
-        },
-        WallMotion::Fixed,
-        pm,
-    ));
+    let pm = frictionless_wall(s.platen_modulus_pa);
+    let (bottom, top) = add_platens(sim, c, lo.z, hi.z, WallMotion::Fixed, pm);
     sim.invalidate();
     let breaks0 = sim.breaks.total();
     let (mut disp, mut force, mut cracks, mut means) =
@@ -131,8 +105,7 @@ pub fn run_brazilian(
     let mut stop = StopReason::MaxSteps;
     let mut steps = 0u64;
     while steps < s.max_steps {
-        let ramp = ((steps + 1) as Real / s.ramp_steps.max(1) as Real).min(1.0);
-        let v = s.platen_speed_m_s * ramp;
+        let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
         sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
         sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
         sim.step()?;

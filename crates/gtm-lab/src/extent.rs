@@ -1,7 +1,61 @@
-//! The extent of a cylindrical specimen about the z axis, shared by the protocols.
+//! Pieces shared by the protocols: the extent of a cylindrical specimen about the z axis, the
+//! platen pair, and the loading-velocity ramp.
 
+use gtm_core::material::ContactMaterial;
 use gtm_core::particles::ParticleStore;
 use gtm_core::{Real, Vec3};
+use gtm_geom::walls::WallShape;
+use gtm_integrate::wall::WallMotion;
+use gtm_sim::{Simulation, Wall};
+
+/// Linear velocity ramp: `v(step) = v_max · min(1, (step + 1)/ramp_steps)`.
+pub fn ramped_speed(step: u64, ramp_steps: u64, v_max: Real) -> Real {
+    v_max * ((step + 1) as Real / ramp_steps.max(1) as Real).min(1.0)
+}
+
+/// A frictionless wall material of effective modulus `modulus_pa` (platens, lateral walls).
+pub fn frictionless_wall(modulus_pa: Real) -> ContactMaterial {
+    ContactMaterial {
+        effective_modulus: modulus_pa,
+        stiffness_ratio: 1.0,
+        friction: 0.0,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    }
+}
+
+/// Add two platens normal to z through `(centre.x, centre.y, z_bottom)` (normal +z) and
+/// `(centre.x, centre.y, z_top)` (normal −z) with the given motion; returns their wall indices
+/// `(bottom, top)`. The caller invalidates the simulation once its walls are complete.
+pub fn add_platens(
+    sim: &mut Simulation,
+    centre: Vec3,
+    z_bottom: Real,
+    z_top: Real,
+    motion: WallMotion,
+    material: ContactMaterial,
+) -> (usize, usize) {
+    let bottom = sim.walls.len();
+    sim.walls.push(Wall::new(
+        "platen_bottom",
+        WallShape::Plane {
+            point: Vec3::new(centre.x, centre.y, z_bottom),
+            normal: Vec3::Z,
+        },
+        motion,
+        material,
+    ));
+    sim.walls.push(Wall::new(
+        "platen_top",
+        WallShape::Plane {
+            point: Vec3::new(centre.x, centre.y, z_top),
+            normal: -Vec3::Z,
+        },
+        motion,
+        material,
+    ));
+    (bottom, bottom + 1)
+}
 
 /// Extent of a specimen whose axis is z through the centroid of its particles.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,7 +12,7 @@
 //!   the peak, or at `max_steps`. The peak is the tensile strength.
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
-use crate::extent::CylinderExtent;
+use crate::extent::{ramped_speed, CylinderExtent};
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::particles::Motion;
@@ -123,8 +123,7 @@ pub fn run_direct_tension(
     let mut stop = StopReason::MaxSteps;
     let mut steps = 0u64;
     while steps < s.max_steps {
-        let ramp = ((steps + 1) as Real / s.ramp_steps.max(1) as Real).min(1.0);
-        let v = s.grip_speed_m_s * ramp;
+        let v = ramped_speed(steps, s.ramp_steps, s.grip_speed_m_s);
         for &i in &bottom {
             sim.particles.vel[i] = Vec3::new(0.0, 0.0, -v);
         }

@@ -14,10 +14,9 @@
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
 use crate::curve::TestCurve;
-use crate::extent::CylinderExtent;
+use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_non_negative, require_positive, require_range};
-use gtm_core::material::ContactMaterial;
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
@@ -108,13 +107,7 @@ pub fn run_triaxial(
     }
     let ext = CylinderExtent::of(&sim.particles);
     let (centre, zmin, zmax, rho_max) = (ext.centre, ext.z_min, ext.z_max, ext.radius);
-    let wm = ContactMaterial {
-        effective_modulus: s.wall_modulus_pa,
-        stiffness_ratio: 1.0,
-        friction: 0.0,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
+    let wm = frictionless_wall(s.wall_modulus_pa);
     let servo = WallMotion::Servo {
         target_stress_pa: s.confining_stress_pa,
         relaxation: 0.5,
@@ -131,26 +124,7 @@ pub fn run_triaxial(
         servo,
         wm,
     ));
-    let bottom = sim.walls.len();
-    sim.walls.push(Wall::new(
-        "platen_bottom",
-        WallShape::Plane {
-            point: Vec3::new(centre.x, centre.y, zmin),
-            normal: Vec3::Z,
-        },
-        servo,
-        wm,
-    ));
-    let top = sim.walls.len();
-    sim.walls.push(Wall::new(
-        "platen_top",
-        WallShape::Plane {
-            point: Vec3::new(centre.x, centre.y, zmax),
-            normal: -Vec3::Z,
-        },
-        servo,
-        wm,
-    ));
+    let (bottom, top) = add_platens(sim, centre, zmin, zmax, servo, wm);
     sim.invalidate();
     // Hydrostatic stage.
     let s3 = s.confining_stress_pa;
@@ -211,8 +185,7 @@ pub fn run_triaxial(
     let mut stop = StopReason::MaxSteps;
     let mut steps = 0u64;
     while steps < s.max_steps {
-        let ramp = ((steps + 1) as Real / s.ramp_steps.max(1) as Real).min(1.0);
-        let v = s.platen_speed_m_s * ramp;
+        let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
         sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
         sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
         sim.step()?;

@@ -2,51 +2,18 @@
 //! compare two versions of the engine. `cargo run --release -p gtm-sim --example linear_step_compare`.
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
-use gtm_core::rng::rng_from_seed;
 use gtm_core::Vec3;
-use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::{SimSettings, Simulation, Wall};
-use rand::RngExt;
 use std::time::Instant;
 
 fn main() {
     let mm = 1e-3;
     let n = 36_500;
     let size = Vec3::new(25.0, 25.0, 50.0) * mm;
-    let mut rng = rng_from_seed(42);
-    let radius: Vec<f64> = (0..n)
-        .map(|_| rng.random_range(0.35 * mm..=0.58 * mm))
-        .collect();
-    let mut pos: Vec<Vec3> = (0..n)
-        .map(|_| {
-            Vec3::new(
-                rng.random_range(0.0..size.x),
-                rng.random_range(0.0..size.y),
-                rng.random_range(0.0..size.z),
-            )
-        })
-        .collect();
-    let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 0.0);
-    for _ in 0..150 {
-        nl.rebuild(&pos, &radius);
-        let mut disp = vec![Vec3::ZERO; n];
-        for &[i, j] in nl.candidates() {
-            let (i, j) = (i as usize, j as usize);
-            let d = pos[j] - pos[i];
-            let dist = d.length();
-            let ov = radius[i] + radius[j] - dist;
-            if ov > 0.0 && dist > 0.0 {
-                let push = d * (0.5 * ov / dist);
-                disp[i] -= push;
-                disp[j] += push;
-            }
-        }
-        for ((p, d), &r) in pos.iter_mut().zip(&disp).zip(&radius) {
-            *p = (*p + *d).clamp(Vec3::splat(r), size - Vec3::splat(r));
-        }
-    }
+    let (pos, radius) =
+        gtm_geom::samples::relaxed_box_packing(n, size, 0.35 * mm, 0.58 * mm, 42, 150);
     let mut p = ParticleStore::new();
     for (x, r) in pos.iter().zip(&radius) {
         p.push(*x, *r, 2650.0, 0).unwrap();
