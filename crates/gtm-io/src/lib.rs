@@ -25,6 +25,7 @@
 pub mod atomic;
 pub mod history;
 pub mod particles_csv;
+pub mod plot;
 pub mod runner;
 pub mod scene;
 pub mod vtk;
