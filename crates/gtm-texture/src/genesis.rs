@@ -1,5 +1,5 @@
-//! Specimen genesis (physics.md §5, Potyondy & Cundall 2004 steps 1–3): a dense, frictionless
-//! packing of spheres in a vessel at a low isotropic stress, without floaters.
+//! Specimen genesis (physics.md §5, Potyondy & Cundall 2004 steps 1–3): a dense packing of
+//! spheres, rearranged without friction, in a vessel at a low isotropic stress, without floaters.
 //!
 //! The procedure of [`pack`]:
 //! 1. **Count.** `N` from the rock's [`ParticleRule`]: for a porosity target `n`,
@@ -9,35 +9,48 @@
 //!    [`INITIAL_SOLID_FRACTION`] (0.03 looser per retry when the vessel is too small for that),
 //!    placed largest first by random sequential insertion (no overlaps; uniform grid).
 //! 3. **Growth, soft and frictionless.** Modulus `E_soft = E* /` [`SOFT_MODULUS_RATIO`], friction
-//!    0, local damping 0.7, density scaling, fixed walls of the nominal vessel. The radii grow from
-//!    `s0` to their drawn size in [`GROWTH_INCREMENTS`] geometric increments (`invalidate()` after
-//!    each), each followed by up to [`GROWTH_SETTLE_STEPS`] steps of settling.
-//! 4. **Soft servo.** All walls (platens and lateral wall) become stress servos at σ0
-//!    (`relaxation` 0.5, speed cap `10⁻⁴ Rmin / Δt`) and run until the mean wall stress is within
-//!    5 % and every wall within 10 % of σ0 (unbalanced-force ratio ≤ 3·10⁻²), at most
-//!    [`MAX_SERVO_STEPS`]. At `σ0 / E_soft` (50 × `σ0 / E*`) the packing is better connected and
-//!    relaxes much faster than at the real modulus.
-//! 5. **Floaters, soft** (fewer than 3 active contacts, walls included): up to [`FLOATER_ROUNDS`]
-//!    rounds; each floater is enlarged to touch its 4th-nearest surface (particles or walls; the
-//!    3rd when the 4th is beyond the cap) with a relative overlap of 10⁻⁴, its radius capped at
-//!    [`FLOATER_RADIUS_CAP`] `· Rmax`; then step 4 again (≤ `MAX_SERVO_STEPS / 4`).
-//! 6. **Real modulus.** The material and the walls get `E*` (contacts rebuilt: the overlaps stay,
-//!    the stress jumps 50-fold), the servo cap becomes `2·10⁻⁵ Rmin / Δt` and the walls relax to
-//!    σ0 (they move micrometres). Criteria: mean wall stress within [`MEAN_STRESS_TOLERANCE`],
-//!    every wall within [`WALL_STRESS_TOLERANCE`], unbalanced-force ratio ≤ [`UFR_TOLERANCE`],
-//!    held for two checks 25 steps apart; at most [`MAX_SERVO_STEPS`].
-//! 7. **Removal.** If the stress criteria hold, the remaining floaters are removed and the servo
-//!    runs again (≤ `MAX_SERVO_STEPS / 8`), up to `2 ·` [`FLOATER_ROUNDS`] rounds (a removal can leave a
-//!    neighbour with fewer than 3 contacts). Floaters are never removed from a packing that is not
-//!    at σ0; `floaters_left` reports those that remain.
-//! 8. **Nominal size.** The walls end slightly away from the nominal vessel. The particles are
-//!    translated so that the lower walls are at the origin and scaled uniformly (positions and
-//!    radii) by `f = (V_nominal / V_achieved)^(1/3)` ([`PackedSpecimen::vessel_scale`]); with the
-//!    linear model `kn ∝ R` and the overlaps scale with `R`, so the stress is kept.
-//! 9. The particles are stored in Morton order ([`gtm_geom::space_filling_order`], cell `2 Rmax`),
-//!    at rest.
+//!    0, local damping 0.7, density scaling, the walls fixed at the nominal vessel throughout. The
+//!    radii grow from `s0` to the drawn radii in [`GROWTH_UPDATES`] equal factors, one every
+//!    [`SERVO_INTERVAL`] steps: the packing ends far above σ0 (about 100–200 σ0).
+//! 4. **Radius servo to σ0** (P&C step 2: "scale all radii uniformly until the mean wall stress
+//!    reaches σ0"): every [`SERVO_INTERVAL`] steps the mean wall stress `σ` is measured and all
+//!    radii are scaled by `e^ε`, `ε = g (σ0 − σ)/M`, with the affine modulus
+//!    `M = (1/3V) Σ_c k_n d_c²` of the active contacts, an adaptive gain `g` and
+//!    `|ε| ≤` [`MAX_RADIUS_STEP`] (see `radius_servo`). Radius scaling compresses the whole
+//!    assembly at once; a wall servo has to push the stress in from the boundary, which is
+//!    diffusive and slow on a 70-particle-tall specimen. Done at the soft modulus when the mean
+//!    wall stress is within 10 %, every wall within 20 % and the unbalanced-force ratio ≤ 0.1,
+//!    held for two checks; at most [`MAX_SERVO_STEPS`].
+//! 5. **Floaters, soft** (P&C step 3; fewer than 3 active contacts, walls included): up to
+//!    [`FLOATER_ROUNDS`] rounds; each floater is enlarged to touch its 4th-nearest surface
+//!    (particles or walls; the 3rd when the 4th is beyond the cap) with a relative overlap of
+//!    10⁻⁴, its radius capped at [`FLOATER_RADIUS_CAP`] `· Rmax`; then step 4 again
+//!    (≤ `MAX_SERVO_STEPS / 4`). The soft, frictionless packing absorbs the overlaps.
+//! 6. **Real modulus, frictionless.** The material and the walls get `E*` (contacts rebuilt: the
+//!    overlaps stay, the stress jumps 50-fold) and the servo shrinks the radii back: mean stress
+//!    within 5 %, every wall within 10 %, ratio ≤ 0.1 (at most `MAX_SERVO_STEPS / 2`).
+//! 7. **Friction** (P&C step 4, "set the friction": the volume-weighted mean of the minerals'
+//!    friction; the walls stay frictionless). At `σ0/E* ≈ 2·10⁻⁶` a frictionless packing sits at
+//!    the jamming point and keeps rearranging: with fixed walls and radii its mean contact force
+//!    fell 200-fold in 10,000 steps (measured on the 10 × 20 mm Lac du Bonnet cylinder) and its
+//!    unbalanced-force ratio stayed at 5·10⁻²; with friction it settles. The servo runs to the
+//!    final criteria: mean wall stress within [`MEAN_STRESS_TOLERANCE`], every wall within
+//!    [`WALL_STRESS_TOLERANCE`], ratio ≤ [`UFR_TOLERANCE`], held for two checks; at most
+//!    [`MAX_SERVO_STEPS`].
+//! 8. **Removal.** If the stress criteria hold, the remaining floaters are removed and the servo
+//!    runs again (≤ `MAX_SERVO_STEPS / 4`), up to `2 ·` [`FLOATER_ROUNDS`] rounds (a removal can
+//!    leave a neighbour with fewer than 3 contacts). Floaters are never removed from a packing
+//!    that is not at σ0; `floaters_left` reports those that remain. Enlarging floaters of the
+//!    frictional packing instead (moved to the largest empty sphere of their cage, touching three
+//!    surfaces with an overlap of 10⁻⁶ R) was tried: most of them lost their contacts again in
+//!    the next servo and the removals that followed were larger, so it was dropped.
+//! 9. The vessel is the nominal one throughout; the radii end at `radius_scale` times the drawn
+//!    ones (reported), as in Potyondy & Cundall's procedure.
+//! 10. The particles are stored in Morton order ([`gtm_geom::space_filling_order`], cell `2 Rmax`),
+//!     at rest.
 //!
-//! Set the environment variable `GTM_GENESIS_DEBUG` to print the progress of each stage to stderr.
+//! Set the environment variable `GTM_GENESIS_DEBUG` to print the progress of each stage to
+//! stderr, `GTM_GENESIS_TRACE` to print every servo update.
 //!
 //! Deterministic from the seed: the random numbers come from `rng_stream(seed, 1)`, and the
 //! simulation is bit-identical for any thread count.
@@ -59,20 +72,23 @@ use std::f64::consts::PI;
 pub const INITIAL_SOLID_FRACTION: Real = 0.35;
 /// Ratio `E* / E_soft` of the packing modulus to the soft modulus of the growth stage.
 pub const SOFT_MODULUS_RATIO: Real = 50.0;
-/// Number of radius-growth increments from `s0` to 1.
-pub const GROWTH_INCREMENTS: usize = 30;
-/// DEM steps of settling after each growth increment (fewer when the packing is at rest).
-pub const GROWTH_SETTLE_STEPS: u64 = 150;
+/// DEM steps between two updates of the radius servo.
+pub const SERVO_INTERVAL: u64 = 40;
+/// Number of radius-growth updates from the insertion size to the drawn radii.
+pub const GROWTH_UPDATES: usize = 60;
+/// Largest relative radius change of one servo update.
+pub const MAX_RADIUS_STEP: Real = 5e-3;
 /// Rounds of floater treatment.
 pub const FLOATER_ROUNDS: usize = 4;
 /// Largest number of DEM steps of one servo equilibration.
-pub const MAX_SERVO_STEPS: u64 = 8_000;
+pub const MAX_SERVO_STEPS: u64 = 10_000;
 /// Unbalanced-force ratio required at the end of a servo equilibration.
 pub const UFR_TOLERANCE: Real = 1e-3;
 /// Tolerance of the mean wall stress around σ0 (relative).
 pub const MEAN_STRESS_TOLERANCE: Real = 0.02;
-/// Tolerance of every single wall's stress around σ0 (relative).
-pub const WALL_STRESS_TOLERANCE: Real = 0.05;
+/// Tolerance of every single wall's stress around σ0 (relative). The radius servo is
+/// isotropic; an anisotropy left by the frictionless stages is locked in by the friction.
+pub const WALL_STRESS_TOLERANCE: Real = 0.1;
 /// Cap on an enlarged floater's radius, relative to `Rmax` (times the final radius scale).
 pub const FLOATER_RADIUS_CAP: Real = 1.1;
 
@@ -277,8 +293,6 @@ pub struct PackedSpecimen {
     pub dem_steps: u64,
     /// Overall radius scale applied by the servo (final / drawn).
     pub radius_scale: Real,
-    /// Uniform factor applied at the end to restore the nominal vessel (nominal / achieved size).
-    pub vessel_scale: Real,
     /// Wall-clock time of the genesis \[s\].
     pub time_s: Real,
 }
@@ -386,76 +400,6 @@ fn enlarge_floaters(sim: &mut Simulation, cap: Real, overlap: Real, rmax: Real) 
     sim.invalidate();
     Ok(k)
 }
-
-/// Outcome of one servo equilibration.
-struct Equilibrium {
-    converged: bool,
-    stress: Real,
-}
-
-/// Run the servo walls until the mean wall stress is within `mean_tol` of `target`, every wall
-/// within `wall_tol` and the unbalanced-force ratio below `ufr_tol`, checked every 25 steps and
-/// held for two consecutive checks; at most `max_steps`.
-fn equilibrate(
-    sim: &mut Simulation,
-    target: Real,
-    (mean_tol, wall_tol, ufr_tol): (Real, Real, Real),
-    max_steps: u64,
-) -> Result<Equilibrium> {
-    let mut held = 0;
-    let mut stress = 0.0;
-    let mut k = 0u64;
-    while k < max_steps {
-        sim.step()?;
-        k += 1;
-        if k % 25 == 0 {
-            let (s, worst) = wall_stress(sim, target);
-            stress = s;
-            let ok = (s / target - 1.0).abs() <= mean_tol
-                && worst <= wall_tol
-                && sim.unbalanced_force_ratio() <= ufr_tol;
-            held = if ok { held + 1 } else { 0 };
-            if held >= 2 {
-                return Ok(Equilibrium {
-                    converged: true,
-                    stress,
-                });
-            }
-        }
-    }
-    Ok(Equilibrium {
-        converged: false,
-        stress,
-    })
-}
-
-/// Set the walls' motion: stress servos at `target` with the speed cap `vmax`, or fixed.
-fn set_servo(sim: &mut Simulation, target: Option<Real>, vmax: Real) {
-    for w in sim.walls.iter_mut() {
-        w.motion = match target {
-            Some(t) => WallMotion::Servo {
-                target_stress_pa: t,
-                relaxation: 0.5,
-                max_speed_m_s: vmax,
-            },
-            None => WallMotion::Fixed,
-        };
-        w.velocity = Vec3::ZERO;
-        w.radial_velocity = 0.0;
-    }
-}
-
-/// Change the packing modulus of the particles and the walls (contacts are rebuilt).
-fn set_modulus(sim: &mut Simulation, e: Real) {
-    for m in sim.materials.iter_mut() {
-        m.effective_modulus_pa = e;
-    }
-    for w in sim.walls.iter_mut() {
-        w.material.effective_modulus = e;
-    }
-    sim.invalidate();
-}
-
 /// Surface distance from a sphere centre `x` to each (current) wall.
 fn wall_distances(walls: &[Wall], x: Vec3) -> Vec<Real> {
     walls
@@ -468,6 +412,145 @@ fn wall_distances(walls: &[Wall], x: Vec3) -> Vec<Real> {
             }
         })
         .collect()
+}
+
+/// Mean stress of the assembly from an affine expansion: `M = (1/3V) Σ_c k_n d_c²` over the
+/// active ball–ball contacts (`d_c` the centre distance), so that scaling every radius by
+/// `e^ε` raises the mean stress by about `M ε` \[Pa\]. An upper bound of the real response (the
+/// packing relaxes non-affinely), which makes the servo approach its target from one side.
+fn affine_modulus(sim: &Simulation, volume: Real) -> Real {
+    let out = sim.contact_outputs();
+    let b = sim.linear_contacts();
+    let p = &sim.particles;
+    let mut m = 0.0;
+    for (k, [i, j]) in b.pairs.iter().enumerate() {
+        if out.get(k).is_some_and(|o| o.active) {
+            let d = (p.pos[*j as usize] - p.pos[*i as usize]).length();
+            m += b.params[k].kn * d * d;
+        }
+    }
+    m / (3.0 * volume)
+}
+
+/// Scale every radius by `f` (masses follow) and rebuild the contacts.
+fn scale_radii(sim: &mut Simulation, f: Real) -> Result<()> {
+    for i in 0..sim.particles.len() {
+        let r = sim.particles.radius[i] * f;
+        sim.particles.set_radius(i, r)?;
+    }
+    sim.invalidate();
+    Ok(())
+}
+
+/// Outcome of one servo equilibration.
+struct Equilibrium {
+    converged: bool,
+    stress: Real,
+    /// Product of the radius factors applied.
+    scale: Real,
+}
+
+/// Tolerances of an equilibration: mean wall stress, every wall (relative to σ0), the
+/// unbalanced-force ratio, and how many consecutive checks they must hold.
+#[derive(Clone, Copy)]
+struct Tolerance {
+    mean: Real,
+    wall: Real,
+    ufr: Real,
+    /// Consecutive checks the tolerances must hold.
+    hold: u32,
+}
+
+/// The radius-scaling servo of Potyondy & Cundall (2004) step 2, with fixed walls. Every
+/// [`SERVO_INTERVAL`] steps the mean wall stress `σ` is measured; when it is off the target by
+/// more than half the tolerance, every radius is scaled by `e^ε` with `ε = g (σ0 − σ) / M`
+/// ([`affine_modulus`]), `|ε| ≤` [`MAX_RADIUS_STEP`]. The gain `g` starts at 0.5 and doubles
+/// (up to 64) while the error keeps its sign without halving, and halves when it changes sign:
+/// the affine modulus overestimates the response of a packing that relaxes non-affinely, most
+/// near jamming. Converged when the tolerances hold at `tol.hold` consecutive checks; at most
+/// `max_steps` steps.
+fn radius_servo(
+    sim: &mut Simulation,
+    target: Real,
+    volume: Real,
+    tol: Tolerance,
+    max_steps: u64,
+) -> Result<Equilibrium> {
+    let mut held = 0;
+    let mut stress = 0.0;
+    let mut scale = 1.0;
+    let mut gain: Real = 0.5;
+    let mut last_off: Real = 0.0;
+    let mut k = 0u64;
+    while k < max_steps {
+        sim.step()?;
+        k += 1;
+        if k % SERVO_INTERVAL != 0 {
+            continue;
+        }
+        let (s, worst) = wall_stress(sim, target);
+        stress = s;
+        let off = s / target - 1.0;
+        let ok =
+            off.abs() <= tol.mean && worst <= tol.wall && sim.unbalanced_force_ratio() <= tol.ufr;
+        held = if ok { held + 1 } else { 0 };
+        if std::env::var_os("GTM_GENESIS_TRACE").is_some() {
+            eprintln!(
+                "  servo step {} sigma/target {:.4} worst {:.3} ufr {:.2e} scale {:.6} gain {gain}",
+                sim.step,
+                s / target,
+                worst,
+                sim.unbalanced_force_ratio(),
+                scale
+            );
+        }
+        if held >= tol.hold {
+            return Ok(Equilibrium {
+                converged: true,
+                stress,
+                scale,
+            });
+        }
+        if off.abs() > 0.5 * tol.mean {
+            if last_off != 0.0 {
+                if off.signum() != last_off.signum() {
+                    gain = (0.5 * gain).max(0.5);
+                } else if off.abs() > 0.5 * last_off.abs() {
+                    gain = (2.0 * gain).min(64.0);
+                }
+            }
+            last_off = off;
+            let m = affine_modulus(sim, volume);
+            let eps = if m > 0.0 {
+                (gain * (target - s) / m).clamp(-MAX_RADIUS_STEP, MAX_RADIUS_STEP)
+            } else {
+                MAX_RADIUS_STEP
+            };
+            let f = eps.exp();
+            scale *= f;
+            scale_radii(sim, f)?;
+        } else {
+            last_off = 0.0;
+        }
+    }
+    Ok(Equilibrium {
+        converged: false,
+        stress,
+        scale,
+    })
+}
+
+/// Change the packing modulus of the particles and the walls and the ball–ball friction
+/// (the walls stay frictionless; contacts are rebuilt).
+fn set_material(sim: &mut Simulation, e: Real, friction: Real) {
+    for m in sim.materials.iter_mut() {
+        m.effective_modulus_pa = e;
+        m.friction = friction;
+    }
+    for w in sim.walls.iter_mut() {
+        w.material.effective_modulus = e;
+    }
+    sim.invalidate();
 }
 
 /// Random sequential insertion of spheres of radii `radius` into the vessel (no overlaps), with a
@@ -571,7 +654,7 @@ pub fn pack(
     }
     progress("cloud", 0.0);
     let mut rng = rng_stream(seed, 1);
-    let radius0: Vec<Real> = (0..n)
+    let mut radius0: Vec<Real> = (0..n)
         .map(|_| {
             if rmax > rmin {
                 rng.random_range(rmin..=rmax)
@@ -581,7 +664,6 @@ pub fn pack(
         })
         .collect();
     // Largest first: random sequential insertion gets denser that way.
-    let mut radius0 = radius0;
     radius0.sort_by(|a, b| b.total_cmp(a));
     let vs: Real = radius0.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
     // Insertion at INITIAL_SOLID_FRACTION; when the vessel is too small for that (wall effect),
@@ -596,7 +678,6 @@ pub fn pack(
             Err(_) => fraction -= 0.03,
         }
     };
-    let radius: Vec<Real> = radius0.iter().map(|r| r * s0).collect();
     let target = pk.isotropic_stress;
     let e_real = pk.effective_modulus;
     let e_soft = e_real / SOFT_MODULUS_RATIO;
@@ -604,8 +685,8 @@ pub fn pack(
     mat.effective_modulus_pa = e_soft;
     let cm = ContactMaterial::of(&mat);
     let mut particles = ParticleStore::new();
-    for (x, r) in pos.iter().zip(&radius) {
-        particles.push(*x, *r, mat.density_kg_m3, 0)?;
+    for (x, r) in pos.iter().zip(&radius0) {
+        particles.push(*x, *r * s0, mat.density_kg_m3, 0)?;
     }
     let settings = SimSettings {
         density_scaling: true,
@@ -614,49 +695,48 @@ pub fn pack(
         skin_m: Some(0.2 * rmin),
         ..Default::default()
     };
+    let volume = vessel.volume();
     let mut sim = Simulation::new(particles, vec![mat.clone()], vessel.walls(cm), settings)?;
-    // Growth: radii from s0 to 1 in GROWTH_INCREMENTS steps (soft modulus, fixed walls).
     let mut scale = s0;
-    let mut steps = 0u64;
-    for k in 1..=GROWTH_INCREMENTS {
-        progress("growth", 0.05 + 0.35 * k as f64 / GROWTH_INCREMENTS as f64);
-        scale = if k == GROWTH_INCREMENTS {
-            1.0
+    // Growth to the drawn radii (the porosity target) in GROWTH_UPDATES equal factors, one every
+    // SERVO_INTERVAL steps; the soft packing ends above σ0 and the servo then shrinks it.
+    let g = (1.0 / s0).powf(1.0 / GROWTH_UPDATES as Real);
+    for k in 0..GROWTH_UPDATES {
+        progress("growth", 0.05 + 0.3 * k as f64 / GROWTH_UPDATES as f64);
+        sim.run(SERVO_INTERVAL)?;
+        let f = if k + 1 == GROWTH_UPDATES {
+            1.0 / scale
         } else {
-            s0 * (1.0 / s0).powf(k as Real / GROWTH_INCREMENTS as Real)
+            g
         };
-        for (i, &r) in radius0.iter().enumerate() {
-            sim.particles.set_radius(i, r * scale)?;
-        }
-        sim.invalidate();
-        let mut j = 0;
-        while j < GROWTH_SETTLE_STEPS {
-            sim.step()?;
-            j += 1;
-            if j >= 50 && j % 25 == 0 && sim.unbalanced_force_ratio() < 1e-2 {
-                break;
-            }
-        }
-        dbg_line(&sim, &format!("growth {k} scale {scale:.4}"), target);
+        scale *= f;
+        scale_radii(&mut sim, f)?;
     }
-    // Servo at σ0 with the soft modulus (σ0/E_soft is 50× larger than σ0/E*: a better
-    // connected, faster relaxing packing), with floater enlargement at the soft modulus.
-    progress("isotropic stress", 0.45);
-    let dt_soft = sim.dt;
-    set_servo(&mut sim, Some(target), 1e-4 * rmin / dt_soft);
-    let soft_tol = (0.05, 0.1, 3e-2);
-    let e0 = equilibrate(&mut sim, target, soft_tol, MAX_SERVO_STEPS)?;
+    sim.run(4 * SERVO_INTERVAL)?;
+    dbg_line(&sim, "growth", target);
+    // Servo at the soft modulus (σ0/E_soft is 50× larger than σ0/E*: a better
+    // connected, faster relaxing packing).
+    progress("isotropic stress", 0.1);
+    let soft = Tolerance {
+        mean: 0.1,
+        wall: 0.2,
+        ufr: 0.1,
+        hold: 2,
+    };
+    let e0 = radius_servo(&mut sim, target, volume, soft, MAX_SERVO_STEPS)?;
+    scale *= e0.scale;
     dbg_line(&sim, &format!("soft servo conv {}", e0.converged), target);
-    let cap = FLOATER_RADIUS_CAP * rmax * scale;
     let mut enlarged = 0usize;
     for round in 0..FLOATER_ROUNDS {
         progress("floaters", 0.5 + 0.05 * round as f64);
-        let k = enlarge_floaters(&mut sim, cap, 1e-4, rmax)?;
+        let cap = FLOATER_RADIUS_CAP * rmax * scale;
+        let k = enlarge_floaters(&mut sim, cap, 1e-4, rmax * scale)?;
         if k == 0 {
             break;
         }
         enlarged += k;
-        let e = equilibrate(&mut sim, target, soft_tol, MAX_SERVO_STEPS / 4)?;
+        let e = radius_servo(&mut sim, target, volume, soft, MAX_SERVO_STEPS / 4)?;
+        scale *= e.scale;
         dbg_line(
             &sim,
             &format!(
@@ -666,15 +746,48 @@ pub fn pack(
             target,
         );
     }
-    // The real packing modulus: the overlaps shrink 50-fold, the walls move micrometres.
-    progress("isotropic stress", 0.75);
-    set_modulus(&mut sim, e_real);
-    sim.step()?;
-    let vmax = 2e-5 * rmin / sim.dt;
-    set_servo(&mut sim, Some(target), vmax);
-    let tol = (MEAN_STRESS_TOLERANCE, WALL_STRESS_TOLERANCE, UFR_TOLERANCE);
-    let mut eq = equilibrate(&mut sim, target, tol, MAX_SERVO_STEPS)?;
-    dbg_line(&sim, &format!("real servo conv {}", eq.converged), target);
+    // The real packing modulus, still frictionless: the stress jumps 50-fold and the servo
+    // shrinks the radii back (the stress criteria only: at σ0/E* ~ 10⁻⁶ a frictionless packing
+    // sits at the jamming point and keeps rearranging; its mean contact force decays by orders
+    // of magnitude at fixed walls).
+    progress("isotropic stress", 0.7);
+    set_material(&mut sim, e_real, 0.0);
+    let loose = Tolerance {
+        mean: 0.05,
+        wall: 0.1,
+        ufr: 0.1,
+        hold: 2,
+    };
+    let e1 = radius_servo(&mut sim, target, volume, loose, MAX_SERVO_STEPS / 2)?;
+    scale *= e1.scale;
+    dbg_line(&sim, &format!("real servo conv {}", e1.converged), target);
+    // The friction (P&C step 4 "set the friction"; the walls stay frictionless) stops the creep
+    // and the packing settles.
+    let friction: Real = rock
+        .minerals
+        .iter()
+        .map(|m| m.volume_fraction * m.micro.friction)
+        .sum::<Real>()
+        / rock
+            .minerals
+            .iter()
+            .map(|m| m.volume_fraction)
+            .sum::<Real>();
+    set_material(&mut sim, e_real, friction);
+    progress("equilibrium", 0.85);
+    let tol = Tolerance {
+        mean: MEAN_STRESS_TOLERANCE,
+        wall: WALL_STRESS_TOLERANCE,
+        ufr: UFR_TOLERANCE,
+        hold: 2,
+    };
+    let mut eq = radius_servo(&mut sim, target, volume, tol, MAX_SERVO_STEPS)?;
+    scale *= eq.scale;
+    dbg_line(
+        &sim,
+        &format!("frictional servo conv {}", eq.converged),
+        target,
+    );
     progress("floaters", 0.85);
     let mut removed = 0usize;
     let stress_ok = |sim: &Simulation| {
@@ -682,6 +795,7 @@ pub fn pack(
         (s / target - 1.0).abs() <= MEAN_STRESS_TOLERANCE && worst <= WALL_STRESS_TOLERANCE
     };
     let mut left = sim.contact_counts().iter().filter(|&&c| c < 3).count();
+    let mut steps = 0u64;
     // Remove the last few, from a packing at σ0 only (removal can leave neighbours with < 3
     // contacts: up to 2 · FLOATER_ROUNDS rounds).
     for _ in 0..2 * FLOATER_ROUNDS {
@@ -702,7 +816,8 @@ pub fn pack(
             sim.settings.clone(),
         );
         sim = Simulation::new(ps, mats, walls, set)?;
-        eq = equilibrate(&mut sim, target, tol, MAX_SERVO_STEPS / 8)?;
+        eq = radius_servo(&mut sim, target, volume, tol, MAX_SERVO_STEPS / 4)?;
+        scale *= eq.scale;
         left = sim.contact_counts().iter().filter(|&&c| c < 3).count();
         dbg_line(
             &sim,
@@ -710,9 +825,7 @@ pub fn pack(
             target,
         );
     }
-    if !eq.converged {
-        eq.stress = wall_stress(&sim, target).0;
-    }
+    eq.stress = wall_stress(&sim, target).0;
     progress("ordering", 0.95);
     let wall_stress_pa = sim
         .walls
@@ -721,42 +834,7 @@ pub fn pack(
         .collect();
     let ufr = sim.unbalanced_force_ratio();
     let dem_steps = steps + sim.step;
-    steps = dem_steps;
-    // Restore the nominal vessel: translate the lower walls to the origin and scale uniformly by
-    // the cube root of the volume ratio (linear contacts: kn ∝ R, overlap ∝ R, stress kept).
-    let mut lo = Vec3::ZERO;
-    let mut achieved_volume = 1.0;
-    let mut radial = None;
-    for w in &sim.walls {
-        match w.shape {
-            WallShape::Plane { point, normal } if normal.max_element() > 0.5 => {
-                lo += normal * point.dot(normal);
-            }
-            WallShape::CylinderInside { radius, .. } => radial = Some(radius),
-            _ => {}
-        }
-    }
-    let mut ext = [0.0; 3];
-    for w in &sim.walls {
-        if let WallShape::Plane { point, normal } = w.shape {
-            if normal.min_element() < -0.5 {
-                let k = (0..3).find(|&k| normal[k] < -0.5).unwrap_or(2);
-                ext[k] = point[k] - lo[k];
-            }
-        }
-    }
-    achieved_volume *= match radial {
-        Some(r) => PI * r * r * ext[2],
-        None => ext[0] * ext[1] * ext[2],
-    };
-    let f = (vessel.volume() / achieved_volume).cbrt();
     let mut ps = sim.particles;
-    for i in 0..ps.len() {
-        ps.pos[i] = (ps.pos[i] - lo) * f;
-        let r = ps.radius[i] * f;
-        ps.set_radius(i, r)?;
-    }
-    scale *= f;
     let perm = gtm_geom::space_filling_order(&ps.pos, 2.0 * rmax);
     ps.permute(&perm);
     for k in 0..ps.len() {
@@ -779,9 +857,8 @@ pub fn pack(
         floaters_enlarged: enlarged,
         floaters_removed: removed,
         floaters_left: left,
-        dem_steps: steps,
+        dem_steps,
         radius_scale: scale,
-        vessel_scale: f,
         time_s: t0.elapsed().as_secs_f64(),
     })
 }

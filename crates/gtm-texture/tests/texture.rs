@@ -83,10 +83,10 @@ fn same_seed_same_specimen_bit_for_bit() {
 fn small_specimen_reaches_sigma0_without_floaters() {
     let p = packed();
     eprintln!(
-        "{} particles, sigma {:.4e} / {:.4e}, walls {:?}, ufr {:.2e}, enlarged {} removed {} left {}, scale {:.4} vessel {:.4}, {} steps, {:.1} s",
+        "{} particles, sigma {:.4e} / {:.4e}, walls {:?}, ufr {:.2e}, enlarged {} removed {} left {}, scale {:.4}, {} steps, {:.1} s",
         p.particles.len(), p.isotropic_stress_pa, p.target_stress_pa, p.wall_stress_pa,
         p.unbalanced_force_ratio, p.floaters_enlarged, p.floaters_removed, p.floaters_left,
-        p.radius_scale, p.vessel_scale, p.dem_steps, p.time_s
+        p.radius_scale, p.dem_steps, p.time_s
     );
     assert!((p.isotropic_stress_pa / p.target_stress_pa - 1.0).abs() <= 0.05);
     for (name, s) in &p.wall_stress_pa {
@@ -98,6 +98,48 @@ fn small_specimen_reaches_sigma0_without_floaters() {
         "{}",
         p.floaters_removed
     );
+}
+
+/// Must-show 6, second half: another seed gives another specimen (new packing and new texture)
+/// whose statistics agree within stated tolerances: particle count within 3 %, porosity within
+/// 0.01, coordination number within 0.2, every mineral fraction within 4 percentage points of
+/// its target (a 12 mm box holds only ~20 grains of 2–6 mm seeds; the 2-point criterion of the
+/// paper specimen is checked in `paper_specimen`), inter-grain share within 5 points, σ0 within
+/// 5 %.
+#[test]
+fn another_seed_gives_statistically_equivalent_specimen() {
+    let a = texture(7);
+    let p2 = pack(&rock(), &vessel(), 8, &mut |_, _| {}).unwrap();
+    assert_ne!(p2.particles.pos, packed().particles.pos);
+    let b = apply_texture(
+        &rock(),
+        &p2,
+        &SpecimenSpec::new(vessel(), 8),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let (sa, sb) = (&a.stats, &b.stats);
+    let rel = |x: f64, y: f64| (x / y - 1.0).abs();
+    assert!(
+        rel(sa.particles as f64, sb.particles as f64) <= 0.03,
+        "{} vs {}",
+        sa.particles,
+        sb.particles
+    );
+    assert!((sa.porosity - sb.porosity).abs() <= 0.01);
+    assert!((sa.coordination_number - sb.coordination_number).abs() <= 0.2);
+    assert!((sa.inter_grain_percent - sb.inter_grain_percent).abs() <= 5.0);
+    for s in [sa, sb] {
+        assert!(rel(s.isotropic_stress_pa, s.target_stress_pa) <= 0.05);
+        for m in &s.minerals {
+            assert!(
+                (m.achieved_percent - m.target_percent).abs() <= 4.0,
+                "{} {}",
+                m.name,
+                m.achieved_percent
+            );
+        }
+    }
 }
 
 #[test]
