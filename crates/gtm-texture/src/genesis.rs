@@ -38,7 +38,7 @@
 //!    [`WALL_STRESS_TOLERANCE`], ratio ≤ [`UFR_TOLERANCE`], held for two checks; at most
 //!    [`MAX_SERVO_STEPS`].
 //! 8. **Removal.** If the stress criteria hold, the remaining floaters are removed and the servo
-//!    runs again (≤ `MAX_SERVO_STEPS / 4`), up to `2 ·` [`FLOATER_ROUNDS`] rounds (a removal can
+//!    runs again (≤ `MAX_SERVO_STEPS / 4`), up to `4 ·` [`FLOATER_ROUNDS`] rounds (a removal can
 //!    leave a neighbour with fewer than 3 contacts). Floaters are never removed from a packing
 //!    that is not at σ0; `floaters_left` reports those that remain. Enlarging floaters of the
 //!    frictional packing instead (moved to the largest empty sphere of their cage, touching three
@@ -797,8 +797,8 @@ pub fn pack(
     let mut left = sim.contact_counts().iter().filter(|&&c| c < 3).count();
     let mut steps = 0u64;
     // Remove the last few, from a packing at σ0 only (removal can leave neighbours with < 3
-    // contacts: up to 2 · FLOATER_ROUNDS rounds).
-    for _ in 0..2 * FLOATER_ROUNDS {
+    // contacts: up to 4 · FLOATER_ROUNDS rounds).
+    for _ in 0..4 * FLOATER_ROUNDS {
         if left == 0 || !stress_ok(&sim) {
             break;
         }
