@@ -1,5 +1,8 @@
 //! `gtm`: the command-line tool. One subcommand per job; the work is done in `gtm-io`
-//! (`gtm_io::runner`), this file only parses arguments, shows progress and prints results.
+//! (`gtm_io::runner`, `gtm_io::lab`), this file and `lab.rs` only parse arguments, show progress
+//! and print results.
+
+mod lab;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,6 +10,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use lab::{Common, Loading, Shape};
 
 /// gtm: discrete-element simulations for rock mechanics.
 #[derive(Debug, Parser)]
@@ -36,6 +40,58 @@ enum Job {
     Check {
         /// Scene file (RON)
         scene: PathBuf,
+    },
+    /// Generate a textured specimen (or load it from the cache); writes its statistics, VTU files and a cross-section PNG into --out
+    Specimen {
+        /// Specimen shape
+        #[arg(long, value_enum, default_value_t = Shape::Cylinder)]
+        shape: Shape,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Uniaxial compression test (UCS) on a cylinder; writes summary.json, history.csv, cracks.csv, VTU, PNG and run.ron into --out
+    Ucs {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        loading: Loading,
+    },
+    /// Triaxial compression tests, one per confining stress, each in --out/triaxial_<s3>mpa
+    Triaxial {
+        /// Confining stresses in MPa, comma-separated
+        #[arg(long, value_name = "MPA,...", value_delimiter = ',', required = true, value_parser = lab::non_negative_arg, allow_hyphen_values = true)]
+        confining_mpa: Vec<f64>,
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        loading: Loading,
+    },
+    /// Direct tension test on a cylinder pulled by end grips
+    Tension {
+        /// Thickness of each grip layer in mm (default 2.5)
+        #[arg(long, value_name = "MM", value_parser = lab::positive_arg, allow_hyphen_values = true)]
+        grip_mm: Option<f64>,
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        loading: Loading,
+    },
+    /// Brazilian test on a disc about z loaded along x (small: 12 x 6 mm, paper: 25 x 12.5 mm), tensile strength 2F/(pi D t)
+    Brazilian {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        loading: Loading,
+    },
+    /// Strength envelope: a UCS test and triaxial tests on one specimen, Hoek-Brown fits (s = 1 and s free) of the peak, crack-damage and crack-initiation stresses, and a linear fit of the latter
+    Envelope {
+        /// Confining stresses of the triaxial tests in MPa, comma-separated
+        #[arg(long, value_name = "MPA,...", value_delimiter = ',', default_value = "5,10,20,40", value_parser = lab::non_negative_arg, allow_hyphen_values = true)]
+        confining_mpa: Vec<f64>,
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        loading: Loading,
     },
 }
 
@@ -125,6 +181,24 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote {}", out.display());
             Ok(())
         }
+        Job::Specimen { shape, common } => lab::specimen(&common, shape),
+        Job::Ucs { common, loading } => lab::ucs(&common, &loading),
+        Job::Triaxial {
+            confining_mpa,
+            common,
+            loading,
+        } => lab::triaxial(&common, &loading, &confining_mpa),
+        Job::Tension {
+            grip_mm,
+            common,
+            loading,
+        } => lab::tension(&common, &loading, grip_mm),
+        Job::Brazilian { common, loading } => lab::brazilian(&common, &loading),
+        Job::Envelope {
+            confining_mpa,
+            common,
+            loading,
+        } => lab::envelope(&common, &loading, &confining_mpa),
         Job::Check { scene } => {
             let c = gtm_io::check_scene_file(&scene)?;
             println!(

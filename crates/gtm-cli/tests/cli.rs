@@ -36,7 +36,18 @@ fn help_lists_the_jobs() {
     let o = gtm().arg("--help").output().unwrap();
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("run") && text.contains("check"), "{text}");
+    for job in [
+        "run",
+        "check",
+        "specimen",
+        "ucs",
+        "triaxial",
+        "tension",
+        "brazilian",
+        "envelope",
+    ] {
+        assert!(text.contains(job), "{job}: {text}");
+    }
 }
 
 #[test]
@@ -110,5 +121,143 @@ fn a_tiny_run_succeeds() {
         .output()
         .unwrap();
     assert!(o.status.success());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The Lac du Bonnet rock with `R_min` 0.2 mm and grain seeds of 1–1.5 mm, for tiny specimens.
+fn tiny_rock(dir: &std::path::Path) -> PathBuf {
+    let text: String = gtm_texture::rock::LAC_DU_BONNET_RON
+        .lines()
+        .map(|l| {
+            let t = l.trim_start();
+            let indent = &l[..l.len() - t.len()];
+            if t.starts_with("seed_diameter_min_mm:") {
+                format!("{indent}seed_diameter_min_mm: 1.0,")
+            } else if t.starts_with("seed_diameter_max_mm:") {
+                format!("{indent}seed_diameter_max_mm: 1.5,")
+            } else if t.starts_with("radius_min_mm:") {
+                format!("{indent}radius_min_mm: 0.2,")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let p = dir.join("tiny_rock.ron");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn specimen_and_ucs_on_a_tiny_cylinder() {
+    let d = temp_dir("specimen");
+    let rock = tiny_rock(&d);
+    let cache = d.join("cache");
+    let args = |cmd: &str, out: &str| {
+        vec![
+            cmd.to_string(),
+            "--rock".into(),
+            rock.display().to_string(),
+            "--diameter-mm".into(),
+            "3".into(),
+            "--height-mm".into(),
+            "6".into(),
+            "--seed".into(),
+            "2".into(),
+            "--threads".into(),
+            "2".into(),
+            "--cache".into(),
+            cache.display().to_string(),
+            "--out".into(),
+            d.join(out).display().to_string(),
+        ]
+    };
+    let o = gtm().args(args("specimen", "s")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("cylinder 3 x 6 mm") && text.contains("particles"),
+        "{text}"
+    );
+    assert!(text.contains("cached in"), "{text}");
+    for f in [
+        "specimen_stats.json",
+        "specimen.vtu",
+        "cross_section.png",
+        "run.ron",
+    ] {
+        assert!(d.join("s").join(f).is_file(), "{f}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s/specimen_stats.json")).unwrap())
+            .unwrap();
+    assert!(v["particles"].as_u64().unwrap() > 100);
+    // A short UCS on the cached specimen: it stops at the step budget and says so.
+    let mut a = args("ucs", "u");
+    a.extend(["--max-steps".into(), "1000".into()]);
+    let o = gtm().args(a).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("loaded from") && text.contains("max_steps"),
+        "{text}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("u/summary.json")).unwrap()).unwrap();
+    assert_eq!(v["steps"], 1000);
+    assert_eq!(v["test"], "uniaxial");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn lab_errors_name_the_flag_and_value() {
+    let d = temp_dir("laberr");
+    let out = d.join("o");
+    let o = gtm()
+        .args(["specimen", "--diameter-mm", "-3", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--diameter-mm") && err.contains("-3"), "{err}");
+    assert!(!out.exists());
+    let o = gtm()
+        .args(["triaxial", "--confining-mpa", "5,-10", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--confining-mpa") && err.contains("-10"),
+        "{err}"
+    );
+    // A disc thinner than the rock's largest grain seeds (6 mm) is refused before any work.
+    let o = gtm()
+        .args(["brazilian", "--height-mm", "5", "--no-cache", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("'--height-mm'") && err.contains("'5'") && err.contains("6 mm"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    let o = gtm()
+        .args(["ucs", "--rock"])
+        .arg(d.join("absent.ron"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with("error: ") && err.contains("--rock") && err.contains("absent.ron"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

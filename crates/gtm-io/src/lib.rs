@@ -11,6 +11,11 @@
 //!   [`read_csv_table`].
 //! * [`scene`]: the RON scene file ([`load_scene`], [`parse_scene`], [`Scene::validate`]) and
 //!   [`build_simulation`].
+//! * [`lab`]: the lab jobs ([`lab::run_ucs_job`], [`lab::run_triaxial_job`],
+//!   [`lab::run_tension_job`], [`lab::run_brazilian_job`], [`lab::run_envelope_job`],
+//!   [`lab::run_specimen_job`]): a cached textured specimen ([`lab::specimen_cached`]), a
+//!   virtual test, and one run directory with `summary.json`, `history.csv`, `cracks.csv`, VTU
+//!   frames with `.pvd` indexes, PNG plots and `run.ron`.
 //! * [`runner`]: [`run_scene`], the `gtm run` job: `run.ron`, `history.csv`, `.vtu` frames with a
 //!   `.pvd` index, `checkpoint.bin`, `particles.csv` and `summary.json` in one directory, with
 //!   resume from the checkpoint.
@@ -24,6 +29,7 @@
 
 pub mod atomic;
 pub mod history;
+pub mod lab;
 pub mod particles_csv;
 pub mod plot;
 pub mod runner;

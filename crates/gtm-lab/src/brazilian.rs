@@ -1,19 +1,43 @@
 //! Brazilian (diametral compression) protocol (physics.md §5) over a [`Simulation`].
 //!
-//! A disc whose axis is x lies between two frictionless platens normal to z that approach with a
-//! ramped constant speed. The indirect tensile strength is `σ_t = 2 F / (π D t)` at the peak
-//! platen force `F = ½(|F_top,z| + |F_bottom,z|)`, with `D` the disc diameter (its z extent) and `t`
-//! its thickness (x extent). Stops once at least one bond broke and the force fell below
-//! `stop_fraction` of its peak, or at `max_steps`.
+//! A disc lies between two frictionless platens that approach with a ramped constant speed. With
+//! [`DiscAxis::X`] (the default) the disc axis is x and the platens are normal to z; with
+//! [`DiscAxis::Z`] (a disc generated as a short cylinder about z, as `gtm-texture` makes it) the
+//! platens are normal to x. The indirect tensile strength is `σ_t = 2 F / (π D t)` at the peak
+//! platen force `F = ½(|F_top·l| + |F_bottom·l|)` (`l` the loading direction), with `D` the disc
+//! diameter (its extent along `l`) and `t` its thickness (its extent along the disc axis). Stops
+//! once at least one bond broke and the force fell below `stop_fraction` of its peak, or at
+//! `max_steps`.
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
-use crate::extent::{add_platens, frictionless_wall, ramped_speed};
+use crate::extent::{frictionless_wall, ramped_speed};
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
-use gtm_sim::Simulation;
+use gtm_sim::{Simulation, Wall};
 use serde::{Deserialize, Serialize};
+
+/// The axis of the disc in a Brazilian test (the loading direction is perpendicular to it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DiscAxis {
+    /// Disc axis x, loaded along z.
+    #[default]
+    X,
+    /// Disc axis z, loaded along x.
+    Z,
+}
+
+impl DiscAxis {
+    /// `(disc axis, loading direction)` as unit vectors.
+    pub fn directions(self) -> (Vec3, Vec3) {
+        match self {
+            DiscAxis::X => (Vec3::X, Vec3::Z),
+            DiscAxis::Z => (Vec3::Z, Vec3::X),
+        }
+    }
+}
 
 /// Settings of the Brazilian test.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -31,6 +55,9 @@ pub struct BrazilianSettings {
     pub sample_interval_steps: u64,
     /// Effective modulus of the platen contacts \[Pa\].
     pub platen_modulus_pa: Real,
+    /// Axis of the disc (default x, loaded along z).
+    #[serde(default)]
+    pub disc_axis: DiscAxis,
 }
 
 impl Default for BrazilianSettings {
@@ -42,6 +69,7 @@ impl Default for BrazilianSettings {
             max_steps: 2_000_000,
             sample_interval_steps: 50,
             platen_modulus_pa: 60e9,
+            disc_axis: DiscAxis::X,
         }
     }
 }
@@ -55,6 +83,13 @@ pub struct BrazilianResult {
     pub force_n: Vec<Real>,
     /// Breaks since the start, per sample.
     pub crack_count: Vec<u64>,
+    /// Simulated time of each sample \[s\].
+    pub time_s: Vec<Real>,
+    /// Mean unbalanced and mean contact force per sample \[N\].
+    pub force_means: Vec<(Real, Real)>,
+    /// The simulation's step counter at each sample (a break logged at step `k` is counted in
+    /// the samples with `sample_step > k`).
+    pub sample_step: Vec<u64>,
     /// Indirect tensile strength `2F/(πDt)` at the peak force \[Pa\].
     pub tensile_strength_pa: Real,
     /// Disc diameter and thickness \[m\].
@@ -69,7 +104,8 @@ pub struct BrazilianResult {
     pub stop: StopReason,
 }
 
-/// Run a Brazilian test on the disc in `sim` (axis x, loaded along z).
+/// Run a Brazilian test on the disc in `sim` (axis and loading direction from
+/// `s.disc_axis`). `progress(step, force_n)` is called at every sample.
 pub fn run_brazilian(
     sim: &mut Simulation,
     s: &BrazilianSettings,
@@ -92,32 +128,55 @@ pub fn run_brazilian(
         lo = lo.min(p.pos[i] - Vec3::splat(p.radius[i]));
         hi = hi.max(p.pos[i] + Vec3::splat(p.radius[i]));
     }
-    let diameter = hi.z - lo.z;
-    let thickness = hi.x - lo.x;
+    let (axis, load) = s.disc_axis.directions();
+    let diameter = (hi - lo).dot(load);
+    let thickness = (hi - lo).dot(axis);
     let c = 0.5 * (lo + hi);
     let pm = frictionless_wall(s.platen_modulus_pa);
-    let (bottom, top) = add_platens(sim, c, lo.z, hi.z, WallMotion::Fixed, pm);
+    // Platens through the centre's projection on the two faces normal to the loading direction:
+    // (c.x, c.y, lo.z) with normal +z and (c.x, c.y, hi.z) with normal −z for a disc about x.
+    let on_face = |face: Vec3| match s.disc_axis {
+        DiscAxis::X => Vec3::new(c.x, c.y, face.z),
+        DiscAxis::Z => Vec3::new(face.x, c.y, c.z),
+    };
+    let bottom = sim.walls.len();
+    let top = bottom + 1;
+    for (name, point, normal) in [
+        ("platen_bottom", on_face(lo), load),
+        ("platen_top", on_face(hi), -load),
+    ] {
+        sim.walls.push(Wall::new(
+            name,
+            WallShape::Plane { point, normal },
+            WallMotion::Fixed,
+            pm,
+        ));
+    }
     sim.invalidate();
     let breaks0 = sim.breaks.total();
     let (mut disp, mut force, mut cracks, mut means) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut times, mut sample_step) = (Vec::new(), Vec::new());
     let mut travel = 0.0;
     let mut stop = StopReason::MaxSteps;
     let mut steps = 0u64;
     while steps < s.max_steps {
         let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
-        sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
-        sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
+        sim.walls[bottom].velocity = load * v;
+        sim.walls[top].velocity = load * -v;
         sim.step()?;
         travel += 2.0 * v * sim.dt;
         steps += 1;
         if steps % s.sample_interval_steps != 0 {
             continue;
         }
-        let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
+        let f =
+            0.5 * (sim.walls[bottom].force.dot(load).abs() + sim.walls[top].force.dot(load).abs());
         disp.push(travel);
         force.push(f);
         cracks.push(sim.breaks.total() - breaks0);
+        times.push(sim.time);
+        sample_step.push(sim.step);
         means.push(sim.force_means());
         progress(steps, f);
         if cracks.last().is_some_and(|&k| k > 0) && post_peak_below(&force, s.stop_fraction) {
@@ -132,6 +191,9 @@ pub fn run_brazilian(
         displacement_m: disp,
         force_n: force,
         crack_count: cracks,
+        time_s: times,
+        force_means: means,
+        sample_step,
         tensile_strength_pa: 2.0 * fmax / (std::f64::consts::PI * diameter * thickness),
         diameter_m: diameter,
         thickness_m: thickness,

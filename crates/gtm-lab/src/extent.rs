@@ -60,7 +60,10 @@ pub fn add_platens(
 /// Extent of a specimen whose axis is z through the centroid of its particles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CylinderExtent {
-    /// Centroid of the particle centres \[m\].
+    /// A point of the axis: x and y at the middle of the particles' bounding box
+    /// `½(min(x − r) + max(x + r))` (exact for a specimen packed in a cylindrical vessel; the
+    /// centroid of the centres lies tens of micrometres off it on a small random packing), z the
+    /// centroid of the centres \[m\].
     pub centre: Vec3,
     /// Lowest particle surface `min(z − r)` \[m\].
     pub z_min: Real,
@@ -76,7 +79,16 @@ impl CylinderExtent {
     /// The extent of the particles in `p` (empty stores give a degenerate extent at the origin).
     pub fn of(p: &ParticleStore) -> Self {
         let n = p.len();
-        let centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n.max(1) as Real;
+        let mut centre = p.pos.iter().fold(Vec3::ZERO, |a, &x| a + x) / n.max(1) as Real;
+        if n > 0 {
+            let (mut lo, mut hi) = (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY));
+            for i in 0..n {
+                lo = lo.min(p.pos[i] - Vec3::splat(p.radius[i]));
+                hi = hi.max(p.pos[i] + Vec3::splat(p.radius[i]));
+            }
+            centre.x = 0.5 * (lo.x + hi.x);
+            centre.y = 0.5 * (lo.y + hi.y);
+        }
         let mut e = CylinderExtent {
             centre,
             z_min: Real::INFINITY,
@@ -115,10 +127,11 @@ mod tests {
         p.push(Vec3::new(1.0, 0.0, 0.0), 0.5, 1.0, 0).unwrap();
         p.push(Vec3::new(-1.0, 0.0, 4.0), 0.25, 1.0, 0).unwrap();
         let e = CylinderExtent::of(&p);
-        assert_eq!(e.centre, Vec3::new(0.0, 0.0, 2.0));
+        // Axis at the middle of the bounding box in x, y: ½(−1.25 + 1.5) = 0.125; z centroid.
+        assert_eq!(e.centre, Vec3::new(0.125, 0.0, 2.0));
         assert_eq!(e.z_min, -0.5);
         assert_eq!(e.z_max, 4.25);
-        assert_eq!(e.radius, 1.5);
+        assert_eq!(e.radius, 1.375);
         assert_eq!(e.r_max, 0.5);
         assert_eq!(e.height(), 4.75);
     }

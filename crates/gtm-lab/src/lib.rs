@@ -30,6 +30,11 @@
 //! - [`tension`]: the direct tension protocol with end grips ([`run_direct_tension`]).
 //! - [`brazilian`]: the Brazilian disc test ([`run_brazilian`], `σ_t = 2F/(πDt)`).
 //! - [`triaxial`]: the triaxial protocol with a servo-controlled cylindrical wall ([`run_triaxial`]).
+//! - [`report`]: [`TestReport`] (the `summary.json` of one test: peak, moduli, every σci method
+//!   with a named headline, σcd, tensile strength, crack counts per category and class,
+//!   quasi-static warning) and [`EnvelopeReport`] (Hoek-Brown with s = 1 and s free, linear fits).
+//! - [`gauge`]: virtual strain gauges on the specimen ([`gauge::StrainGauges`]), away from the
+//!   platens.
 //! - [`units`]: Pa ↔ MPa/GPa.
 
 #![warn(missing_docs)]
@@ -39,7 +44,9 @@ pub mod brazilian;
 pub mod cracks;
 pub mod curve;
 pub mod extent;
+pub mod gauge;
 pub mod hoek_brown;
+pub mod report;
 pub mod tension;
 pub mod triaxial;
 pub mod uniaxial;
@@ -54,7 +61,7 @@ pub use analysis::{
     DEFAULT_CVS_TOLERANCE, DEFAULT_QUASI_STATIC_LIMIT, DEFAULT_SECANT_TOLERANCE,
     DEFAULT_STOP_FRACTION,
 };
-pub use brazilian::{run_brazilian, BrazilianResult, BrazilianSettings};
+pub use brazilian::{run_brazilian, BrazilianResult, BrazilianSettings, DiscAxis};
 pub use cracks::{
     counts_until, crack_count_at_steps, CrackCategory, CrackClock, CrackCounts, ModeCounts,
 };
@@ -62,6 +69,11 @@ pub use curve::{TestCurve, TestCurveData};
 pub use hoek_brown::{
     fit_hoek_brown, fit_linear_threshold, tensile_strength_from_hb, HbFitMethod, HbFitMode,
     HbWarning, HoekBrown, HoekBrownFit, LinearFit,
+};
+pub use report::{
+    category_counts_at_steps, pre_peak_quasi_static_ratio, ClassCracks, CrackReport, EnvelopeFits,
+    EnvelopePoint, EnvelopeReport, HbFitReport, LinearFitReport, ReportContext, ReportOptions,
+    TestKind, TestReport, ThresholdReport, PRE_PEAK_FROM_FRACTION,
 };
 pub use tension::{run_direct_tension, TensionResult, TensionSettings};
 pub use triaxial::{run_triaxial, TriaxialResult, TriaxialSettings};

@@ -60,6 +60,17 @@ pub struct TensionResult {
     pub stress_pa: Vec<Real>,
     /// Breaks since the start of the test, per sample.
     pub crack_count: Vec<u64>,
+    /// Simulated time of each sample \[s\].
+    pub time_s: Vec<Real>,
+    /// Mean unbalanced and mean contact force per sample \[N\].
+    pub force_means: Vec<(Real, Real)>,
+    /// The simulation's step counter at each sample (a break logged at step `k` is counted in
+    /// the samples with `sample_step > k`).
+    pub sample_step: Vec<u64>,
+    /// Initial cross-section `π R0²` used for the stress \[m²\].
+    pub area_m2: Real,
+    /// Initial free length between the grips \[m\].
+    pub free_length_m: Real,
     /// Tensile strength: the peak stress \[Pa\].
     pub tensile_strength_pa: Real,
     /// How quasi-static the test stayed.
@@ -119,6 +130,7 @@ pub fn run_direct_tension(
     let breaks0 = sim.breaks.total();
     let (mut strain, mut stress, mut cracks, mut means) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut times, mut sample_step) = (Vec::new(), Vec::new());
     let mut opening = 0.0;
     let mut stop = StopReason::MaxSteps;
     let mut steps = 0u64;
@@ -143,6 +155,8 @@ pub fn run_direct_tension(
         strain.push(opening / l0);
         stress.push(sigma);
         cracks.push(sim.breaks.total() - breaks0);
+        times.push(sim.time);
+        sample_step.push(sim.step);
         means.push(sim.force_means());
         progress(steps, sigma);
         if cracks.last().is_some_and(|&c| c > 0) && post_peak_below(&stress, s.stop_fraction) {
@@ -157,6 +171,11 @@ pub fn run_direct_tension(
         strain,
         stress_pa: stress,
         crack_count: cracks,
+        time_s: times,
+        force_means: means,
+        sample_step,
+        area_m2: area,
+        free_length_m: l0,
         tensile_strength_pa: ts,
         quasi_static: qs,
         steps,

@@ -8,13 +8,15 @@
 //!    servoing σ3. Axial stress `σ1 = ½(|F_top,z| + |F_bottom,z|)/(π R_w²)` over the current wall
 //!    radius `R_w`; axial strain from the platen gap, lateral strain `ε_l = −(R_w − R_w0)/R_w0`
 //!    (contraction-positive), both counted from the start of the axial stage; the confining stress
-//!    felt by the wall is recorded at every sample.
+//!    felt by the wall is recorded at every sample. The strain gauges on the specimen
+//!    ([`StrainGauges`]) give [`TriaxialResult::gauge_curve`].
 //! 3. Stops when, after at least one break, the deviatoric stress `q = σ1 − σ3` falls below
 //!    `stop_fraction` of its peak, or at `max_steps`.
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
 use crate::curve::TestCurve;
 use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
+use crate::gauge::StrainGauges;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
@@ -71,8 +73,19 @@ impl Default for TriaxialSettings {
 pub struct TriaxialResult {
     /// The sampled curve of the axial stage (σ1, ε_a, ε_l, cracks, σ3).
     pub curve: TestCurve,
+    /// The same samples with the strains of the strain gauges on the specimen
+    /// ([`StrainGauges`]: axial over the middle half, lateral on the mid-height surface band),
+    /// zeroed at the start of the axial stage.
+    pub gauge_curve: TestCurve,
     /// Confining stress felt by the cylinder wall per sample \[Pa\].
     pub confinement_pa: Vec<Real>,
+    /// Simulated time of each sample \[s\].
+    pub time_s: Vec<Real>,
+    /// Mean unbalanced and mean contact force per sample \[N\].
+    pub force_means: Vec<(Real, Real)>,
+    /// The simulation's step counter at each sample (a break logged at step `k` is counted in
+    /// the samples with `sample_step > k`).
+    pub sample_step: Vec<u64>,
     /// Largest relative deviation of the confinement from σ3 during the axial stage \[-\].
     pub confinement_max_error: Real,
     /// Steps of the hydrostatic stage.
@@ -107,6 +120,7 @@ pub fn run_triaxial(
     }
     let ext = CylinderExtent::of(&sim.particles);
     let (centre, zmin, zmax, rho_max) = (ext.centre, ext.z_min, ext.z_max, ext.radius);
+    let mut gauges = StrainGauges::new(&sim.particles, &ext, 0.5, "triaxial.gauge")?;
     let wm = frictionless_wall(s.wall_modulus_pa);
     let servo = WallMotion::Servo {
         target_stress_pa: s.confining_stress_pa,
@@ -172,6 +186,8 @@ pub fn run_triaxial(
     };
     let h0 = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
     let rw0 = radius_of(&sim.walls[lateral]);
+    gauges.zero(&sim.particles);
+    let (mut gauge_ea, mut gauge_el) = (Vec::new(), Vec::new());
     let breaks0 = sim.breaks.total();
     let (mut ea, mut el, mut s1, mut cc, mut conf, mut means) = (
         Vec::new(),
@@ -182,6 +198,7 @@ pub fn run_triaxial(
         Vec::new(),
     );
     let mut q = Vec::new();
+    let (mut times, mut sample_step) = (Vec::new(), Vec::new());
     let mut stop = StopReason::MaxSteps;
     let mut steps = 0u64;
     while steps < s.max_steps {
@@ -200,10 +217,15 @@ pub fn run_triaxial(
         let sigma1 = f / area;
         ea.push((h0 - h) / h0);
         el.push(-(rw - rw0) / rw0);
+        let (ga, gl) = gauges.read(&sim.particles);
+        gauge_ea.push(ga);
+        gauge_el.push(gl);
         s1.push(sigma1);
         q.push(sigma1 - s3);
         cc.push(sim.breaks.total() - breaks0);
         conf.push(sim.walls[lateral].stress());
+        times.push(sim.time);
+        sample_step.push(sim.step);
         means.push(sim.force_means());
         progress(steps, sigma1 - s3);
         if cc.last().is_some_and(|&c| c > 0) && post_peak_below(&q, s.stop_fraction) {
@@ -215,12 +237,17 @@ pub fn run_triaxial(
         .iter()
         .map(|c| (c - s3).abs() / s3.max(1.0))
         .fold(0.0, Real::max);
+    let gauge_curve = TestCurve::new(gauge_ea, gauge_el, s1.clone(), s3, cc.clone())?;
     let curve = TestCurve::new(ea, el, s1, s3, cc)?;
     let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
     let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
     Ok(TriaxialResult {
         curve,
+        gauge_curve,
         confinement_pa: conf,
+        time_s: times,
+        force_means: means,
+        sample_step,
         confinement_max_error: err,
         hydrostatic_steps: hydro,
         hydrostatic_breaks: breaks0 - breaks_start,

@@ -9,7 +9,9 @@
 //! * Lateral strain, contraction-positive: `ε_l = −⟨(ρ − ρ0)/ρ0⟩` over the **surface particles of
 //!   the mid-height band** (centres within `band_fraction · H0/2` of mid-height and within
 //!   `2 R_max` of the initial lateral surface; `ρ` the radial distance from the axis). The band
-//!   and the surface layer are fixed at the start.
+//!   and the surface layer are fixed at the start ([`StrainGauges`]).
+//! * Also the axial strain gauge over the middle half ([`StrainGauges`]):
+//!   [`UniaxialResult::gauge_curve`].
 //! * Cracks: the simulation's break counter (the crack log when the scene records it).
 //! * Quasi-static measure: mean unbalanced over mean contact force at every sample.
 //! * Stops when, after the peak, the stress falls below `stop_fraction` of the peak (Zhao: 0.8) —
@@ -19,6 +21,7 @@
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
 use crate::curve::TestCurve;
 use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
+use crate::gauge::StrainGauges;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::walls::WallShape;
@@ -92,8 +95,14 @@ pub enum StopReason {
 pub struct UniaxialResult {
     /// The sampled curve (ε_a, ε_l, σ_a, crack count).
     pub curve: TestCurve,
+    /// The same samples with the axial strain of the axial strain gauge over the middle half
+    /// ([`StrainGauges`]): moduli free of the platen-contact and end-layer compliance.
+    pub gauge_curve: TestCurve,
     /// Simulated time of each sample \[s\].
     pub time_s: Vec<Real>,
+    /// The simulation's step counter at each sample (a break logged at step `k` is counted in
+    /// the samples with `sample_step > k`).
+    pub sample_step: Vec<u64>,
     /// Mean unbalanced and mean contact force per sample \[N\].
     pub force_means: Vec<(Real, Real)>,
     /// How quasi-static the test stayed.
@@ -126,34 +135,20 @@ pub fn run_uniaxial(
             "a uniaxial test needs a specimen",
         ));
     }
-    let n = p.len();
     let ext = CylinderExtent::of(p);
-    let (centre, zmin, zmax, r_max) = (ext.centre, ext.z_min, ext.z_max, ext.r_max);
+    let (centre, zmin, zmax) = (ext.centre, ext.z_min, ext.z_max);
     let rho_max = ext.radius;
     let h0 = zmax - zmin;
     let r0 = rho_max;
-    let zmid = 0.5 * (zmin + zmax);
-    let band: Vec<(usize, Real)> = (0..n)
-        .filter_map(|i| {
-            let d = p.pos[i] - centre;
-            let rho = (d.x * d.x + d.y * d.y).sqrt();
-            let in_band = (p.pos[i].z - zmid).abs() <= 0.5 * s.band_fraction * h0;
-            (in_band && rho >= r0 - 2.0 * r_max && rho > 0.0).then_some((i, rho))
-        })
-        .collect();
-    if band.is_empty() {
-        return Err(GtmError::invalid(
-            "uniaxial.band_fraction",
-            s.band_fraction,
-            "no surface particle lies in the mid-height band",
-        ));
-    }
+    let gauges = StrainGauges::new(p, &ext, s.band_fraction, "uniaxial.band_fraction")?;
     let platen = frictionless_wall(s.platen_modulus_pa);
     let (bottom, top) = add_platens(sim, centre, zmin, zmax, WallMotion::Fixed, platen);
     sim.invalidate();
     let breaks0 = sim.breaks.total();
     let (mut ea, mut el, mut sa, mut cc) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut times = Vec::new();
+    let mut sample_step = Vec::new();
+    let mut gauge_ea = Vec::new();
     let mut means = Vec::new();
     let mut peak: Real = 0.0;
     let mut stop = StopReason::MaxSteps;
@@ -176,15 +171,8 @@ pub fn run_uniaxial(
             _ => zmax,
         };
         let axial = (h0 - (zt - zb)) / h0;
-        let pp = &sim.particles;
-        let lateral = -band
-            .iter()
-            .map(|&(i, rho0)| {
-                let d = pp.pos[i] - centre;
-                ((d.x * d.x + d.y * d.y).sqrt() - rho0) / rho0
-            })
-            .sum::<Real>()
-            / band.len() as Real;
+        let (gauge_axial, lateral) = gauges.read(&sim.particles);
+        gauge_ea.push(gauge_axial);
         let radius = r0 * (1.0 - lateral);
         let area = std::f64::consts::PI * radius * radius;
         let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
@@ -194,6 +182,7 @@ pub fn run_uniaxial(
         sa.push(stress);
         cc.push(sim.breaks.total() - breaks0);
         times.push(sim.time);
+        sample_step.push(sim.step);
         means.push(sim.force_means());
         peak = peak.max(stress);
         progress(steps, stress);
@@ -207,9 +196,18 @@ pub fn run_uniaxial(
     let curve = TestCurve::new(ea, el, sa, 0.0, cc)?;
     let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
     let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+    let gauge_curve = TestCurve::new(
+        gauge_ea,
+        curve.lateral_strain().to_vec(),
+        curve.axial_stress_pa().to_vec(),
+        0.0,
+        curve.crack_count().to_vec(),
+    )?;
     Ok(UniaxialResult {
         curve,
+        gauge_curve,
         time_s: times,
+        sample_step,
         force_means: means,
         quasi_static: qs,
         steps,

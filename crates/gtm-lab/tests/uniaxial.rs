@@ -9,7 +9,7 @@ use gtm_lab::{
     elastic_moduli, peak, run_direct_tension, run_uniaxial, CrackCounts, ModulusWindow, StopReason,
     TensionSettings,
 };
-use gtm_lab::{run_brazilian, run_triaxial, BrazilianSettings, TriaxialSettings};
+use gtm_lab::{run_brazilian, run_triaxial, BrazilianSettings, DiscAxis, TriaxialSettings};
 use gtm_lab::{StressBasis, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{BondChoice, SimSettings, Simulation};
@@ -36,6 +36,17 @@ fn disc() -> Simulation {
     bonded(pos.iter().zip(&rad).filter(|(x, r)| {
         let d = **x - axis;
         (d.y * d.y + d.z * d.z).sqrt() + **r <= 5.0 * MM
+    }))
+}
+
+/// The same disc with its axis along z (as the texture generates discs: short cylinders).
+fn disc_about_z() -> Simulation {
+    let size = Vec3::new(10.0, 10.0, 4.0) * MM;
+    let (pos, rad) = relaxed_box_packing(1400, size, 0.3 * MM, 0.5 * MM, 5, 40);
+    let axis = Vec3::new(5.0, 5.0, 0.0) * MM;
+    bonded(pos.iter().zip(&rad).filter(|(x, r)| {
+        let d = **x - axis;
+        (d.x * d.x + d.y * d.y).sqrt() + **r <= 5.0 * MM
     }))
 }
 
@@ -225,6 +236,51 @@ fn brazilian_disc_gives_an_indirect_tensile_strength() {
     );
     eprintln!(
         "Brazilian: TS {:.3} MPa, D {:.2} mm, t {:.2} mm, {} steps",
+        ts / 1e6,
+        r.diameter_m / MM,
+        r.thickness_m / MM,
+        r.steps
+    );
+}
+
+#[test]
+fn brazilian_disc_about_z_is_loaded_along_x() {
+    let mut sim = disc_about_z();
+    let settings = BrazilianSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        disc_axis: DiscAxis::Z,
+        ..Default::default()
+    };
+    let r = run_brazilian(&mut sim, &settings, |_, _| {}).unwrap();
+    assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
+    // D is the x extent, t the z extent; the platens are normal to x.
+    assert!(
+        (r.diameter_m - 10.0 * MM).abs() < 1.0 * MM,
+        "{}",
+        r.diameter_m
+    );
+    assert!(
+        (r.thickness_m - 4.0 * MM).abs() < 0.5 * MM,
+        "{}",
+        r.thickness_m
+    );
+    let n = sim.walls.len();
+    for w in &sim.walls[n - 2..] {
+        match w.shape {
+            gtm_geom::walls::WallShape::Plane { normal, .. } => {
+                assert_eq!(normal.x.abs(), 1.0, "{normal:?}")
+            }
+            _ => panic!("platens are planes"),
+        }
+    }
+    let ts = r.tensile_strength_pa;
+    assert!(ts > 0.2e6 && ts < 20e6, "TS {ts:e} Pa");
+    eprintln!(
+        "Brazilian about z: TS {:.3} MPa, D {:.2} mm, t {:.2} mm, {} steps",
         ts / 1e6,
         r.diameter_m / MM,
         r.thickness_m / MM,

@@ -1,0 +1,167 @@
+//! The specimen cache: a generated specimen stored under its [`gtm_texture::cache_key`] and
+//! loaded instead of generating it again.
+//!
+//! One file per specimen, `specimen-<key as 16 hex digits>.bin`, holding (bincode) the format
+//! version, the key, the RON text of `(rock, spec)` (compared on loading, so that a hash
+//! collision or an edited file can never hand back the wrong specimen), the exact
+//! [`Simulation::checkpoint`] of the bonded specimen, its statistics, contact classes and grain
+//! seeds. A file that cannot be read, or is of another format or other inputs, is ignored and
+//! regenerated. Written atomically.
+
+use std::path::{Path, PathBuf};
+
+use gtm_core::{GtmError, Result};
+use gtm_sim::Simulation;
+use gtm_texture::texture::Seed;
+use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
+use serde::{Deserialize, Serialize};
+
+use crate::atomic::{io_err, write_atomic};
+
+/// Version of the cache file layout (bumped when it changes).
+pub const CACHE_FORMAT: u32 = 1;
+
+/// Where a specimen came from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CacheOutcome {
+    /// Loaded from this cache file.
+    Hit(PathBuf),
+    /// Generated and stored in this cache file.
+    Stored(PathBuf),
+    /// Generated; no cache directory was given.
+    Disabled,
+}
+
+impl CacheOutcome {
+    /// One line for a log: `loaded from <file>`, `generated, cached in <file>`, `generated`.
+    pub fn describe(&self) -> String {
+        match self {
+            CacheOutcome::Hit(p) => format!("loaded from {}", p.display()),
+            CacheOutcome::Stored(p) => format!("generated, cached in {}", p.display()),
+            CacheOutcome::Disabled => "generated (no cache)".to_string(),
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct CachedSpecimen {
+    format: u32,
+    key: u64,
+    inputs_ron: String,
+    checkpoint: Vec<u8>,
+    stats: SpecimenStats,
+    classes: Vec<ContactClass>,
+    seeds: Vec<Seed>,
+}
+
+fn inputs_ron(rock: &Rock, spec: &SpecimenSpec) -> String {
+    ron::to_string(&(rock, spec)).unwrap_or_default()
+}
+
+/// The cache file of a specimen: `<cache_dir>/specimen-<cache_key:016x>.bin`.
+pub fn cache_file(cache_dir: &Path, rock: &Rock, spec: &SpecimenSpec) -> PathBuf {
+    cache_dir.join(format!("specimen-{:016x}.bin", cache_key(rock, spec)))
+}
+
+/// Load a specimen from `path` if it holds exactly these inputs; `None` when it is absent,
+/// unreadable, of another format or of other inputs.
+pub fn load_cached(path: &Path, rock: &Rock, spec: &SpecimenSpec) -> Option<Specimen> {
+    let bytes = std::fs::read(path).ok()?;
+    let c: CachedSpecimen = bincode::deserialize(&bytes).ok()?;
+    if c.format != CACHE_FORMAT
+        || c.key != cache_key(rock, spec)
+        || c.inputs_ron != inputs_ron(rock, spec)
+    {
+        return None;
+    }
+    let sim = Simulation::from_checkpoint(&c.checkpoint).ok()?;
+    Some(Specimen {
+        sim,
+        stats: c.stats,
+        classes: c.classes,
+        seeds: c.seeds,
+    })
+}
+
+/// Store `specimen` (generated from `rock` and `spec`) at `path`, atomically.
+///
+/// # Errors
+/// [`GtmError::Io`] naming the path if the checkpoint or the write fails.
+pub fn store_cached(
+    path: &Path,
+    rock: &Rock,
+    spec: &SpecimenSpec,
+    specimen: &Specimen,
+) -> Result<()> {
+    let c = CachedSpecimen {
+        format: CACHE_FORMAT,
+        key: cache_key(rock, spec),
+        inputs_ron: inputs_ron(rock, spec),
+        checkpoint: specimen.sim.checkpoint()?,
+        stats: specimen.stats.clone(),
+        classes: specimen.classes.clone(),
+        seeds: specimen.seeds.clone(),
+    };
+    let bytes = bincode::serialize(&c).map_err(|e| io_err(path, "cannot serialise", e))?;
+    write_atomic(path, &bytes)
+}
+
+/// Check, before any packing, that every grain seed of the rock fits in the specimen (the
+/// texture refuses seeds larger than the smallest extent of the vessel).
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `spec.vessel` and the mineral whose seeds are too large.
+pub fn check_seeds_fit(rock: &Rock, spec: &SpecimenSpec) -> Result<()> {
+    let extent = spec.vessel.min_extent();
+    match rock
+        .minerals
+        .iter()
+        .max_by(|a, b| a.seed_diameter_max.total_cmp(&b.seed_diameter_max))
+    {
+        Some(m) if m.seed_diameter_max > extent => Err(GtmError::invalid(
+            "spec.vessel",
+            format!("smallest extent {} mm", extent * 1e3),
+            format!(
+                "the {} grain seeds of the rock reach {} mm and must fit in the specimen: make it larger or use a rock with smaller seeds",
+                m.name,
+                m.seed_diameter_max * 1e3
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The specimen of `rock` and `spec`: loaded from `cache_dir` when it holds it, otherwise
+/// generated with [`gtm_texture::generate`] (`progress(stage, fraction)`) and stored there.
+/// Without a cache directory the specimen is always generated.
+///
+/// # Errors
+/// Those of [`gtm_texture::generate`]; [`GtmError::Io`] naming the file if it cannot be stored.
+pub fn specimen_cached(
+    rock: &Rock,
+    spec: &SpecimenSpec,
+    cache_dir: Option<&Path>,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<(Specimen, CacheOutcome)> {
+    spec.vessel.validate()?;
+    check_seeds_fit(rock, spec)?;
+    let Some(dir) = cache_dir else {
+        return Ok((
+            gtm_texture::generate(rock, spec, progress)?,
+            CacheOutcome::Disabled,
+        ));
+    };
+    let path = cache_file(dir, rock, spec);
+    if let Some(s) = load_cached(&path, rock, spec) {
+        return Ok((s, CacheOutcome::Hit(path)));
+    }
+    let s = gtm_texture::generate(rock, spec, progress)?;
+    store_cached(&path, rock, spec, &s).map_err(|e| match e {
+        GtmError::Io { path, message } => GtmError::Io {
+            path,
+            message: format!("{message} (the specimen cache; choose another with --cache)"),
+        },
+        e => e,
+    })?;
+    Ok((s, CacheOutcome::Stored(path)))
+}

@@ -1,0 +1,700 @@
+//! Lab jobs: generate (or load from the cache) a textured specimen, run a virtual laboratory test
+//! on it and write one directory per test run. These are the jobs behind `gtm specimen`,
+//! `gtm ucs`, `gtm triaxial`, `gtm tension`, `gtm brazilian` and `gtm envelope`; `xtask` calls
+//! them too.
+//!
+//! # A test run directory
+//!
+//! Written into a hidden staging directory next to it and renamed into place when complete, so
+//! a run directory is never half-written; a previous run directory (one holding `run.ron`) of
+//! the same name is replaced.
+//!
+//! | file | content |
+//! |---|---|
+//! | `summary.json` | the [`TestReport`]: peak, moduli, σci (every method, a named headline), σcd, tensile strength, crack counts per category and contact class, particles, contacts, steps, run time, quasi-static ratio and warnings |
+//! | `history.csv` | one row per sample: `time_s`, `step`, the strains and stresses of the test (MPa), and the cumulative crack counts `cracks_total` and per category since the start of the test, `unbalanced_ratio` |
+//! | `cracks.csv` | one row per break, see [`CRACKS_CSV_HEADER`] |
+//! | `cracks.pvd`, `cracks_NNNN.vtu` | crack discs (centre, `normal`, `radius`, step, time, mode, category, law, class tag) accumulated up to frames along the run; the last frame holds every crack |
+//! | `particles.pvd`, `particles_initial.vtu`, `particles_final.vtu` | the particles at the start and the end: `radius`, `mineral`, `grain`, `displacement`, `cracks` (breaks touching the particle) |
+//! | `stress_strain.png` | axial, lateral and volumetric strain against the stress (force and nominal stress against displacement for a Brazilian disc) |
+//! | `cracks.png` | crack counts per category against the axial strain (displacement) |
+//! | `run.ron` | the [`RunRecord`]: gtm version, rock (resolved, SI), specimen spec and seed, cache key, protocol settings, simulation settings, analysis options, threads |
+//!
+//! A specimen directory ([`run_specimen_job`]) holds `specimen_stats.json`, `specimen.vtu`
+//! (particles with mineral and grain), `contacts.vtu` (bonded contacts at their contact points
+//! with class tag and law), `cross_section.png` (particles cut by the two mid planes, coloured by
+//! mineral) and `run.ron`. An envelope directory ([`run_envelope_job`]) holds one test run
+//! directory per test, `envelope.json` ([`EnvelopeReport`]), `envelope.png` and `run.ron`.
+//!
+//! # Specimens
+//!
+//! [`specimen_cached`] stores every generated specimen in the cache directory under its
+//! [`gtm_texture::cache_key`] and loads it next time. A test runs on a copy of the bonded
+//! specimen with the crack log switched on. The Brazilian disc is generated as a short cylinder
+//! about z, so the Brazilian job loads it along x ([`DiscAxis::Z`]).
+
+mod cache;
+mod files;
+mod plots;
+
+pub use cache::{
+    cache_file, check_seeds_fit, load_cached, specimen_cached, store_cached, CacheOutcome,
+    CACHE_FORMAT,
+};
+pub use files::{CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS};
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use gtm_core::{GtmError, Real, Result};
+use gtm_lab::{
+    run_brazilian, run_direct_tension, run_triaxial, run_uniaxial, BrazilianResult,
+    BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport, ReportContext, ReportOptions,
+    TensionResult, TensionSettings, TestReport, TriaxialResult, TriaxialSettings, UniaxialResult,
+    UniaxialSettings,
+};
+use gtm_sim::{SimSettings, Simulation};
+use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
+use serde::{Deserialize, Serialize};
+
+use crate::atomic::{write_json_atomic, write_ron_atomic};
+
+/// A test protocol with its settings (SI units), as recorded in `run.ron`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Protocol {
+    /// Uniaxial compression.
+    Uniaxial(UniaxialSettings),
+    /// Triaxial compression.
+    Triaxial(TriaxialSettings),
+    /// Direct tension.
+    DirectTension(TensionSettings),
+    /// Brazilian disc.
+    Brazilian(BrazilianSettings),
+}
+
+impl Protocol {
+    /// Name used in outputs: `uniaxial`, `triaxial`, `direct_tension`, `brazilian`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Protocol::Uniaxial(_) => "uniaxial",
+            Protocol::Triaxial(_) => "triaxial",
+            Protocol::DirectTension(_) => "direct_tension",
+            Protocol::Brazilian(_) => "brazilian",
+        }
+    }
+
+    /// The step budget of the loading stage.
+    pub fn max_steps(&self) -> u64 {
+        match self {
+            Protocol::Uniaxial(s) => s.max_steps,
+            Protocol::Triaxial(s) => s.max_steps,
+            Protocol::DirectTension(s) => s.max_steps,
+            Protocol::Brazilian(s) => s.max_steps,
+        }
+    }
+}
+
+/// Progress of a lab job, for progress bars.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LabProgress<'a> {
+    /// Specimen generation: a stage name of [`gtm_texture::generate`] and its fraction.
+    Genesis {
+        /// Stage name.
+        stage: &'a str,
+        /// Fraction of the stage done (0..1).
+        fraction: f64,
+    },
+    /// The specimen is ready (loaded from the cache, or generated).
+    SpecimenReady {
+        /// Particles.
+        particles: usize,
+        /// Whether it came from the cache.
+        from_cache: bool,
+    },
+    /// A test started.
+    TestStarted {
+        /// Label of the test (`uniaxial`, `triaxial 10 MPa`, ...).
+        label: &'a str,
+        /// Step budget of the loading stage.
+        max_steps: u64,
+    },
+    /// A sample of the running test.
+    Sample {
+        /// Steps of the loading stage so far.
+        step: u64,
+        /// Current stress \[MPa\] (q for a triaxial test; force in kN for a Brazilian test).
+        value: f64,
+        /// Largest value so far.
+        peak: f64,
+    },
+    /// The outputs of a test are being written.
+    Writing {
+        /// The run directory.
+        dir: &'a Path,
+    },
+}
+
+/// A progress callback of the lab jobs.
+pub type ProgressFn<'a> = dyn FnMut(LabProgress<'_>) + 'a;
+
+/// Inputs shared by every lab job.
+#[derive(Debug, Clone)]
+pub struct LabJob {
+    /// The rock (SI, validated).
+    pub rock: Rock,
+    /// Where the rock came from (a path, or `builtin:lac_du_bonnet`), for `run.ron`.
+    pub rock_source: String,
+    /// The specimen to test (vessel, grain-shape overrides, seed).
+    pub spec: SpecimenSpec,
+    /// Output directory: the run directory of a single test, the parent of the run directories
+    /// of a set.
+    pub out_dir: PathBuf,
+    /// Specimen cache directory (`None`: always generate).
+    pub cache_dir: Option<PathBuf>,
+    /// Worker threads in use (recorded only; the caller sets up the pool).
+    pub threads: Option<usize>,
+    /// Analysis choices.
+    pub options: ReportOptions,
+    /// Crack-disc frames written along the run (at least 1: the final one).
+    pub crack_frames: usize,
+}
+
+impl LabJob {
+    /// A job with the default analysis, the cache off, and 10 crack frames.
+    pub fn new(
+        rock: Rock,
+        rock_source: impl Into<String>,
+        spec: SpecimenSpec,
+        out_dir: &Path,
+    ) -> Self {
+        LabJob {
+            rock,
+            rock_source: rock_source.into(),
+            spec,
+            out_dir: out_dir.to_path_buf(),
+            cache_dir: None,
+            threads: None,
+            options: ReportOptions::default(),
+            crack_frames: 10,
+        }
+    }
+
+    /// The specimen of this job ([`specimen_cached`]).
+    ///
+    /// # Errors
+    /// As [`specimen_cached`].
+    pub fn specimen(&self, progress: &mut ProgressFn) -> Result<(Specimen, CacheOutcome)> {
+        let (s, c) = specimen_cached(
+            &self.rock,
+            &self.spec,
+            self.cache_dir.as_deref(),
+            &mut |stage, fraction| progress(LabProgress::Genesis { stage, fraction }),
+        )?;
+        progress(LabProgress::SpecimenReady {
+            particles: s.sim.particles.len(),
+            from_cache: matches!(c, CacheOutcome::Hit(_)),
+        });
+        Ok((s, c))
+    }
+
+    fn record(&self, protocol: Option<Protocol>, sim: Option<&Simulation>) -> RunRecord {
+        RunRecord {
+            gtm_version: env!("CARGO_PKG_VERSION").to_string(),
+            job: protocol.map_or("specimen", |p| p.name()).to_string(),
+            rock_source: self.rock_source.clone(),
+            seed: self.spec.seed,
+            specimen_cache_key: format!("{:016x}", cache_key(&self.rock, &self.spec)),
+            specimen: self.spec,
+            protocol,
+            report_options: self.options,
+            sim_settings: sim.map(|s| s.settings.clone()),
+            threads: self.threads,
+            rock: self.rock.clone(),
+        }
+    }
+}
+
+/// Every resolved input of a run (`run.ron`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// gtm version that wrote the run.
+    pub gtm_version: String,
+    /// `specimen`, `uniaxial`, `triaxial`, `direct_tension`, `brazilian` or `envelope`.
+    pub job: String,
+    /// Where the rock came from.
+    pub rock_source: String,
+    /// Seed of the specimen.
+    pub seed: u64,
+    /// [`gtm_texture::cache_key`] of the specimen, 16 hex digits.
+    pub specimen_cache_key: String,
+    /// The specimen spec.
+    pub specimen: SpecimenSpec,
+    /// The protocol and its settings (`None` for a specimen job).
+    pub protocol: Option<Protocol>,
+    /// Analysis choices.
+    pub report_options: ReportOptions,
+    /// Simulation settings of the test.
+    pub sim_settings: Option<SimSettings>,
+    /// Worker threads (results do not depend on them).
+    pub threads: Option<usize>,
+    /// The rock, resolved (SI units).
+    pub rock: Rock,
+}
+
+/// What a test job produced.
+#[derive(Debug, Clone)]
+pub struct TestRun {
+    /// Its run directory.
+    pub dir: PathBuf,
+    /// Its report (the content of `summary.json`).
+    pub report: TestReport,
+    /// Where the specimen came from.
+    pub specimen: CacheOutcome,
+}
+
+/// The result of a protocol, any test.
+#[derive(Debug, Clone)]
+pub(crate) enum Outcome {
+    Uniaxial(UniaxialResult),
+    Triaxial(TriaxialResult),
+    Tension(TensionResult),
+    Brazilian(BrazilianResult),
+}
+
+impl Outcome {
+    fn sample_step(&self) -> &[u64] {
+        match self {
+            Outcome::Uniaxial(r) => &r.sample_step,
+            Outcome::Triaxial(r) => &r.sample_step,
+            Outcome::Tension(r) => &r.sample_step,
+            Outcome::Brazilian(r) => &r.sample_step,
+        }
+    }
+
+    fn time_s(&self) -> &[Real] {
+        match self {
+            Outcome::Uniaxial(r) => &r.time_s,
+            Outcome::Triaxial(r) => &r.time_s,
+            Outcome::Tension(r) => &r.time_s,
+            Outcome::Brazilian(r) => &r.time_s,
+        }
+    }
+}
+
+/// Contact-class names indexed by tag.
+pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
+    let n = classes
+        .iter()
+        .map(|c| c.tag as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut v: Vec<String> = (0..n).map(|t| format!("class_{t}")).collect();
+    for c in classes {
+        v[c.tag as usize] = c.name.clone();
+    }
+    v
+}
+
+/// Run one test on (a copy of) `sim` and write its run directory `dir` (see the module docs).
+/// `class_names` are indexed by class tag; `record` is written as `run.ron` (its
+/// `sim_settings` are filled in). This is the core of the test jobs, usable with any bonded
+/// specimen (for example one built by hand in a test).
+///
+/// # Errors
+/// Those of the protocol (invalid settings name the field), [`GtmError::InvalidInput`] naming
+/// `--out` when `dir` exists and is not a run directory, [`GtmError::Io`] naming the path when a
+/// file cannot be written.
+pub fn run_test_in_dir(
+    sim: &Simulation,
+    class_names: &[String],
+    protocol: &Protocol,
+    label: &str,
+    record: &RunRecord,
+    options: &ReportOptions,
+    crack_frames: usize,
+    dir: &Path,
+    progress: &mut ProgressFn,
+) -> Result<TestReport> {
+    let stage = files::Staging::begin(dir)?;
+    let mut sim = sim.clone();
+    sim.settings.record_cracks = true;
+    let cracks0 = sim.cracks.len();
+    let initial = sim.particles.pos.clone();
+    let t_start = sim.time;
+    let contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
+    progress(LabProgress::TestStarted {
+        label,
+        max_steps: protocol.max_steps(),
+    });
+    let clock = Instant::now();
+    let mut peak = Real::NEG_INFINITY;
+    let mut on_sample = |step: u64, value: Real, scale: Real| {
+        let v = value / scale;
+        peak = peak.max(v);
+        progress(LabProgress::Sample {
+            step,
+            value: v,
+            peak,
+        });
+    };
+    let outcome = match protocol {
+        Protocol::Uniaxial(s) => {
+            Outcome::Uniaxial(run_uniaxial(&mut sim, s, |k, v| on_sample(k, v, 1e6))?)
+        }
+        Protocol::Triaxial(s) => {
+            Outcome::Triaxial(run_triaxial(&mut sim, s, |k, v| on_sample(k, v, 1e6))?)
+        }
+        Protocol::DirectTension(s) => Outcome::Tension(run_direct_tension(&mut sim, s, |k, v| {
+            on_sample(k, v, 1e6)
+        })?),
+        Protocol::Brazilian(s) => {
+            Outcome::Brazilian(run_brazilian(&mut sim, s, |k, v| on_sample(k, v, 1e3))?)
+        }
+    };
+    let run_time_s = clock.elapsed().as_secs_f64();
+    progress(LabProgress::Writing { dir });
+    let cracks = &sim.cracks[cracks0..];
+    let ctx = ReportContext {
+        cracks,
+        class_names,
+        particles: sim.particles.len(),
+        contacts,
+        run_time_s,
+        simulated_time_s: sim.time - t_start,
+        dt_s: sim.dt,
+    };
+    let report = match &outcome {
+        Outcome::Uniaxial(r) => TestReport::from_uniaxial(r, &ctx, options),
+        Outcome::Triaxial(r) => TestReport::from_triaxial(r, &ctx, options),
+        Outcome::Tension(r) => TestReport::from_tension(r, &ctx),
+        Outcome::Brazilian(r) => TestReport::from_brazilian(r, &ctx),
+    };
+    let tmp = stage.path();
+    write_json_atomic(&tmp.join("summary.json"), &report)?;
+    files::write_history(&tmp.join("history.csv"), &outcome, cracks)?;
+    files::write_cracks_csv(&tmp.join("cracks.csv"), cracks, class_names)?;
+    files::write_crack_frames(tmp, &outcome, cracks, crack_frames, sim.time)?;
+    files::write_particle_frames(tmp, &sim, &initial, t_start, cracks)?;
+    plots::test_plots(tmp, &outcome, cracks, &report)?;
+    let mut record = record.clone();
+    record.protocol = Some(*protocol);
+    record.sim_settings = Some(sim.settings.clone());
+    write_ron_atomic(&tmp.join("run.ron"), &record)?;
+    stage.commit()?;
+    Ok(report)
+}
+
+fn run_one(
+    job: &LabJob,
+    protocol: Protocol,
+    label: &str,
+    dir: &Path,
+    progress: &mut ProgressFn,
+) -> Result<TestRun> {
+    let (specimen, cache) = job.specimen(progress)?;
+    let names = class_names(&specimen.classes);
+    let record = job.record(Some(protocol), Some(&specimen.sim));
+    let report = run_test_in_dir(
+        &specimen.sim,
+        &names,
+        &protocol,
+        label,
+        &record,
+        &job.options,
+        job.crack_frames,
+        dir,
+        progress,
+    )?;
+    Ok(TestRun {
+        dir: dir.to_path_buf(),
+        report,
+        specimen: cache,
+    })
+}
+
+/// `gtm ucs`: a uniaxial compression test on the job's specimen, written to `job.out_dir`.
+///
+/// # Errors
+/// As [`run_test_in_dir`] and [`specimen_cached`].
+pub fn run_ucs_job(
+    job: &LabJob,
+    settings: &UniaxialSettings,
+    progress: &mut ProgressFn,
+) -> Result<TestRun> {
+    run_one(
+        job,
+        Protocol::Uniaxial(*settings),
+        "uniaxial",
+        &job.out_dir,
+        progress,
+    )
+}
+
+/// `gtm tension`: a direct tension test, written to `job.out_dir`.
+///
+/// # Errors
+/// As [`run_ucs_job`].
+pub fn run_tension_job(
+    job: &LabJob,
+    settings: &TensionSettings,
+    progress: &mut ProgressFn,
+) -> Result<TestRun> {
+    run_one(
+        job,
+        Protocol::DirectTension(*settings),
+        "direct tension",
+        &job.out_dir,
+        progress,
+    )
+}
+
+/// `gtm brazilian`: a Brazilian test on the job's disc, written to `job.out_dir`. A generated
+/// cylinder has its axis along z, so `disc_axis` is set to [`DiscAxis::Z`] (loaded along x) for a
+/// cylinder vessel.
+///
+/// # Errors
+/// As [`run_ucs_job`].
+pub fn run_brazilian_job(
+    job: &LabJob,
+    settings: &BrazilianSettings,
+    progress: &mut ProgressFn,
+) -> Result<TestRun> {
+    let mut s = *settings;
+    if matches!(job.spec.vessel, gtm_texture::Vessel::Cylinder { .. }) {
+        s.disc_axis = DiscAxis::Z;
+    }
+    run_one(
+        job,
+        Protocol::Brazilian(s),
+        "brazilian",
+        &job.out_dir,
+        progress,
+    )
+}
+
+/// Name of the run directory of a triaxial test at `confining_mpa`: `triaxial_10mpa`,
+/// `triaxial_2.5mpa`.
+pub fn triaxial_dir_name(confining_mpa: f64) -> String {
+    format!("triaxial_{}mpa", fmt_mpa(confining_mpa))
+}
+
+fn fmt_mpa(v: f64) -> String {
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+fn check_confinements(confining_mpa: &[f64]) -> Result<()> {
+    if confining_mpa.is_empty() {
+        return Err(GtmError::invalid(
+            "--confining-mpa",
+            "(none)",
+            "give at least one confining stress, e.g. 5,10,20,40",
+        ));
+    }
+    for &c in confining_mpa {
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(GtmError::invalid(
+                "--confining-mpa",
+                c,
+                "confining stresses are MPa, finite and >= 0",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Triaxial tests at each confining stress in `confining_mpa` \[MPa\] (the other settings from
+/// `settings`) on one specimen, each written to `<out_dir>/<triaxial_dir_name>`; their reports
+/// are also collected in `<out_dir>/triaxial_set.json`.
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `--confining-mpa` for an empty list or a negative value;
+/// otherwise as [`run_ucs_job`].
+pub fn run_triaxial_job(
+    job: &LabJob,
+    settings: &TriaxialSettings,
+    confining_mpa: &[f64],
+    progress: &mut ProgressFn,
+) -> Result<Vec<TestRun>> {
+    check_confinements(confining_mpa)?;
+    if let Some(&c) = confining_mpa.iter().find(|&&c| c == 0.0) {
+        return Err(GtmError::invalid(
+            "--confining-mpa",
+            c,
+            "a triaxial test needs a confining stress above 0; run the uniaxial test (gtm ucs) for 0",
+        ));
+    }
+    let (specimen, cache) = job.specimen(progress)?;
+    let runs = triaxial_set(job, &specimen, &cache, settings, confining_mpa, progress)?;
+    let reports: Vec<&TestReport> = runs.iter().map(|r| &r.report).collect();
+    write_json_atomic(&job.out_dir.join("triaxial_set.json"), &reports)?;
+    Ok(runs)
+}
+
+fn triaxial_set(
+    job: &LabJob,
+    specimen: &Specimen,
+    cache: &CacheOutcome,
+    settings: &TriaxialSettings,
+    confining_mpa: &[f64],
+    progress: &mut ProgressFn,
+) -> Result<Vec<TestRun>> {
+    let names = class_names(&specimen.classes);
+    let mut runs = Vec::new();
+    for &c in confining_mpa {
+        let p = Protocol::Triaxial(TriaxialSettings {
+            confining_stress_pa: c * 1e6,
+            ..*settings
+        });
+        let dir = job.out_dir.join(triaxial_dir_name(c));
+        let record = job.record(Some(p), Some(&specimen.sim));
+        let label = format!("triaxial {} MPa", fmt_mpa(c));
+        let report = run_test_in_dir(
+            &specimen.sim,
+            &names,
+            &p,
+            &label,
+            &record,
+            &job.options,
+            job.crack_frames,
+            &dir,
+            progress,
+        )?;
+        runs.push(TestRun {
+            dir,
+            report,
+            specimen: cache.clone(),
+        });
+    }
+    Ok(runs)
+}
+
+/// What an envelope job produced.
+#[derive(Debug, Clone)]
+pub struct EnvelopeRun {
+    /// The uniaxial test and the triaxial tests, in that order.
+    pub runs: Vec<TestRun>,
+    /// The fits.
+    pub envelope: EnvelopeReport,
+}
+
+/// `gtm envelope`: a uniaxial test (`<out_dir>/ucs`) and triaxial tests at `confining_mpa`
+/// (`<out_dir>/triaxial_<σ3>mpa`) on one specimen, then Hoek-Brown fits of the peak, crack-damage
+/// and crack-initiation stresses (s = 1, s free with σc = the uniaxial peak) and a linear fit
+/// ([`EnvelopeReport::fit`]), written to `<out_dir>/envelope.json` and `<out_dir>/envelope.png`.
+/// A σ3 of 0 in the list is skipped (the uniaxial test is that point).
+///
+/// # Errors
+/// As [`run_triaxial_job`].
+pub fn run_envelope_job(
+    job: &LabJob,
+    uniaxial: &UniaxialSettings,
+    triaxial: &TriaxialSettings,
+    confining_mpa: &[f64],
+    progress: &mut ProgressFn,
+) -> Result<EnvelopeRun> {
+    check_confinements(confining_mpa)?;
+    let confined: Vec<f64> = confining_mpa.iter().copied().filter(|&c| c > 0.0).collect();
+    let (specimen, cache) = job.specimen(progress)?;
+    let names = class_names(&specimen.classes);
+    let p = Protocol::Uniaxial(*uniaxial);
+    let dir = job.out_dir.join("ucs");
+    let record = job.record(Some(p), Some(&specimen.sim));
+    let report = run_test_in_dir(
+        &specimen.sim,
+        &names,
+        &p,
+        "uniaxial",
+        &record,
+        &job.options,
+        job.crack_frames,
+        &dir,
+        progress,
+    )?;
+    let mut runs = vec![TestRun {
+        dir,
+        report,
+        specimen: cache.clone(),
+    }];
+    runs.extend(triaxial_set(
+        job, &specimen, &cache, triaxial, &confined, progress,
+    )?);
+    let points: Vec<EnvelopePoint> = runs.iter().map(|r| EnvelopePoint::of(&r.report)).collect();
+    let envelope = EnvelopeReport::fit(&points);
+    write_json_atomic(&job.out_dir.join("envelope.json"), &envelope)?;
+    plots::envelope_plot(&job.out_dir.join("envelope.png"), &envelope)?;
+    let mut record = job.record(Some(p), Some(&specimen.sim));
+    record.job = "envelope".to_string();
+    #[derive(Serialize)]
+    struct EnvelopeInputs<'a> {
+        run: &'a RunRecord,
+        triaxial: &'a TriaxialSettings,
+        confining_mpa: &'a [f64],
+    }
+    write_ron_atomic(
+        &job.out_dir.join("run.ron"),
+        &EnvelopeInputs {
+            run: &record,
+            triaxial,
+            confining_mpa: &confined,
+        },
+    )?;
+    Ok(EnvelopeRun { runs, envelope })
+}
+
+/// What a specimen job produced.
+#[derive(Debug, Clone)]
+pub struct SpecimenRun {
+    /// The specimen directory.
+    pub dir: PathBuf,
+    /// The statistics (the content of `specimen_stats.json`).
+    pub stats: SpecimenStats,
+    /// Bonded contacts (parallel bonds, flat joints).
+    pub bonds: (usize, usize),
+    /// Where the specimen came from.
+    pub specimen: CacheOutcome,
+}
+
+/// `gtm specimen`: generate (or load) the job's specimen and write its directory
+/// `job.out_dir` (statistics, VTU of particles and contacts, cross-section PNG, `run.ron`).
+///
+/// # Errors
+/// As [`specimen_cached`]; [`GtmError::Io`] naming the path when a file cannot be written.
+pub fn run_specimen_job(job: &LabJob, progress: &mut ProgressFn) -> Result<SpecimenRun> {
+    let stage = files::Staging::begin(&job.out_dir)?;
+    let (specimen, cache) = job.specimen(progress)?;
+    progress(LabProgress::Writing { dir: &job.out_dir });
+    let tmp = stage.path();
+    let bonds = (
+        specimen.sim.parallel_bonds().len(),
+        specimen.sim.flat_joints().len(),
+    );
+    #[derive(Serialize)]
+    struct StatsFile<'a> {
+        specimen_cache_key: String,
+        parallel_bonds: usize,
+        flat_joints: usize,
+        #[serde(flatten)]
+        stats: &'a SpecimenStats,
+    }
+    write_json_atomic(
+        &tmp.join("specimen_stats.json"),
+        &StatsFile {
+            specimen_cache_key: format!("{:016x}", cache_key(&job.rock, &job.spec)),
+            parallel_bonds: bonds.0,
+            flat_joints: bonds.1,
+            stats: &specimen.stats,
+        },
+    )?;
+    files::write_specimen_vtu(tmp, &specimen.sim)?;
+    plots::cross_section(&tmp.join("cross_section.png"), &specimen.sim, &job.rock)?;
+    write_ron_atomic(&tmp.join("run.ron"), &job.record(None, Some(&specimen.sim)))?;
+    stage.commit()?;
+    Ok(SpecimenRun {
+        dir: job.out_dir.clone(),
+        stats: specimen.stats,
+        bonds,
+        specimen: cache,
+    })
+}

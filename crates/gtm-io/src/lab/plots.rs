@@ -1,0 +1,383 @@
+//! PNG plots of the lab jobs, drawn with [`crate::plot`].
+
+use std::path::Path;
+
+use gtm_core::{Real, Result};
+use gtm_lab::{
+    category_counts_at_steps, CrackCategory, EnvelopeFits, EnvelopeReport, HbFitReport, TestReport,
+};
+use gtm_sim::{CrackRecord, Simulation};
+use gtm_texture::Rock;
+
+use super::Outcome;
+use crate::plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
+
+const W: usize = 1000;
+const H: usize = 700;
+
+/// A horizontal line at `y` across `[x0, x1]`.
+fn hline(name: String, y: Real, x0: Real, x1: Real, c: usize) -> Series {
+    Series::new(name, vec![(x0, y), (x1, y)], colour(c), SeriesStyle::Line)
+}
+
+fn extent(v: &[Real]) -> (Real, Real) {
+    v.iter()
+        .filter(|x| x.is_finite())
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
+}
+
+/// The crack plot: cumulative counts per category and in total against `x`.
+fn crack_plot(
+    title: &str,
+    x_label: &str,
+    x: &[Real],
+    steps: &[u64],
+    cracks: &[CrackRecord],
+) -> LinePlot {
+    let counts = category_counts_at_steps(cracks, steps);
+    let mut p = LinePlot::new(title, x_label, "cracks").legend(Legend::TopLeft);
+    let total: Vec<Real> = counts
+        .iter()
+        .map(|c| c.iter().sum::<u64>() as Real)
+        .collect();
+    p = p.with(Series::from_xy(
+        "total",
+        x,
+        &total,
+        BLACK,
+        SeriesStyle::Line,
+    ));
+    for (k, cat) in CrackCategory::ALL.iter().enumerate() {
+        let y: Vec<Real> = counts.iter().map(|c| c[k] as Real).collect();
+        p = p.with(Series::from_xy(
+            cat.name().replace('_', " "),
+            x,
+            &y,
+            colour(k),
+            SeriesStyle::Line,
+        ));
+    }
+    p
+}
+
+/// `stress_strain.png` and `cracks.png` of a test run.
+pub(crate) fn test_plots(
+    dir: &Path,
+    o: &Outcome,
+    cracks: &[CrackRecord],
+    rep: &TestReport,
+) -> Result<()> {
+    let steps = o.sample_step();
+    match o {
+        Outcome::Uniaxial(r) => compression_plots(dir, &r.curve, steps, cracks, rep, "uniaxial"),
+        Outcome::Triaxial(r) => compression_plots(
+            dir,
+            &r.curve,
+            steps,
+            cracks,
+            rep,
+            &format!("triaxial, sigma3 = {} MPa", rep.confining_stress_mpa),
+        ),
+        Outcome::Tension(r) => {
+            let x: Vec<Real> = r.strain.iter().map(|e| 100.0 * e).collect();
+            let y: Vec<Real> = r.stress_pa.iter().map(|s| s / 1e6).collect();
+            LinePlot::new(
+                format!(
+                    "direct tension: tensile strength {:.2} MPa",
+                    rep.peak_stress_mpa
+                ),
+                "axial strain (%, extension)",
+                "tensile stress (MPa)",
+            )
+            .legend(Legend::None)
+            .with(Series::from_xy(
+                "stress",
+                &x,
+                &y,
+                colour(0),
+                SeriesStyle::Line,
+            ))
+            .write_png(&dir.join("stress_strain.png"), W, H)?;
+            crack_plot(
+                "direct tension: cracks",
+                "axial strain (%, extension)",
+                &x,
+                steps,
+                cracks,
+            )
+            .write_png(&dir.join("cracks.png"), W, H)
+        }
+        Outcome::Brazilian(r) => {
+            let x: Vec<Real> = r.displacement_m.iter().map(|d| 1e3 * d).collect();
+            let f: Vec<Real> = r.force_n.iter().map(|f| f / 1e3).collect();
+            let k = 2.0 / (std::f64::consts::PI * r.diameter_m * r.thickness_m);
+            let s: Vec<Real> = r.force_n.iter().map(|f| k * f / 1e6).collect();
+            LinePlot::new(
+                format!(
+                    "Brazilian: tensile strength {:.2} MPa (2F/(pi D t))",
+                    rep.peak_stress_mpa
+                ),
+                "platen displacement (mm)",
+                "platen force (kN)",
+            )
+            .y2_label("2F/(pi D t) (MPa)")
+            .legend(Legend::TopLeft)
+            .with(Series::from_xy(
+                "force",
+                &x,
+                &f,
+                colour(0),
+                SeriesStyle::Line,
+            ))
+            .with(
+                Series::from_xy("nominal stress", &x, &s, colour(1), SeriesStyle::Line)
+                    .on_right_axis(),
+            )
+            .write_png(&dir.join("stress_strain.png"), W, H)?;
+            crack_plot(
+                "Brazilian: cracks",
+                "platen displacement (mm)",
+                &x,
+                steps,
+                cracks,
+            )
+            .write_png(&dir.join("cracks.png"), W, H)
+        }
+    }
+}
+
+fn compression_plots(
+    dir: &Path,
+    c: &gtm_lab::TestCurve,
+    steps: &[u64],
+    cracks: &[CrackRecord],
+    rep: &TestReport,
+    title: &str,
+) -> Result<()> {
+    let pct = |v: &[Real]| -> Vec<Real> { v.iter().map(|e| 100.0 * e).collect() };
+    let ea = pct(c.axial_strain());
+    let el = pct(c.lateral_strain());
+    let ev = pct(&c.volumetric_strain());
+    let s: Vec<Real> = c.axial_stress_pa().iter().map(|s| s / 1e6).collect();
+    let (lo, _) = extent(&el);
+    let (lo2, _) = extent(&ev);
+    let (_, hi) = extent(&ea);
+    let (x0, x1) = (lo.min(lo2).min(0.0), hi.max(0.0));
+    let mut p = LinePlot::new(
+        format!("{title}: peak {:.1} MPa", rep.peak_stress_mpa),
+        "strain (%, contraction positive)",
+        "axial stress sigma1 (MPa)",
+    )
+    .legend(Legend::BottomLeft)
+    .with(Series::from_xy(
+        "axial",
+        &ea,
+        &s,
+        colour(0),
+        SeriesStyle::Line,
+    ))
+    .with(Series::from_xy(
+        "lateral",
+        &el,
+        &s,
+        colour(1),
+        SeriesStyle::Line,
+    ))
+    .with(Series::from_xy(
+        "volumetric",
+        &ev,
+        &s,
+        colour(2),
+        SeriesStyle::Line,
+    ));
+    if let (Some(ci), Some(m)) = (
+        rep.crack_initiation_stress_mpa,
+        rep.crack_initiation_method.as_deref(),
+    ) {
+        p = p.with(hline(
+            format!("sigma_ci {ci:.1} MPa ({})", m.replace('_', " ")),
+            ci,
+            x0,
+            x1,
+            3,
+        ));
+    }
+    if let Some(cd) = rep.crack_damage_stress_mpa {
+        p = p.with(hline(format!("sigma_cd {cd:.1} MPa"), cd, x0, x1, 4));
+    }
+    p.write_png(&dir.join("stress_strain.png"), W, H)?;
+    crack_plot(
+        &format!("{title}: cracks"),
+        "axial strain (%)",
+        &ea,
+        steps,
+        cracks,
+    )
+    .with(Series::from_xy("axial stress", &ea, &s, colour(5), SeriesStyle::Line).on_right_axis())
+    .y2_label("axial stress (MPa)")
+    .write_png(&dir.join("cracks.png"), W, H)
+}
+
+fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
+    let title = match &f.hoek_brown_s_fixed {
+        Some(h) => format!(
+            "{name}: sigma_c {:.1} MPa, m {:.2} (s = 1)",
+            h.sigma_c_mpa, h.m
+        ),
+        None => name.to_string(),
+    };
+    let mut p = LinePlot::new(title, "sigma3 (MPa)", "sigma1 (MPa)").legend(Legend::TopLeft);
+    p = p.with(Series::new(
+        "tests",
+        f.points_mpa.clone(),
+        BLACK,
+        SeriesStyle::Markers,
+    ));
+    let grid: Vec<Real> = (0..=60).map(|k| s3_max * k as Real / 60.0).collect();
+    let curve = |h: &HbFitReport| -> Vec<(Real, Real)> {
+        grid.iter()
+            .filter_map(|&x| h.sigma1_mpa(x).map(|y| (x, y)))
+            .collect()
+    };
+    if let Some(h) = &f.hoek_brown_s_fixed {
+        p = p.with(Series::new(
+            format!("HB s=1, R2 {:.3}", h.r_squared),
+            curve(h),
+            colour(0),
+            SeriesStyle::Line,
+        ));
+    }
+    if let Some(h) = &f.hoek_brown_s_free {
+        p = p.with(Series::new(
+            format!("HB s={:.2}, m {:.1}", h.s, h.m),
+            curve(h),
+            colour(1),
+            SeriesStyle::Line,
+        ));
+    }
+    if let Some(l) = &f.linear {
+        p = p.with(Series::new(
+            format!(
+                "{:.1} + {:.2} s3, R2 {:.3}",
+                l.intercept_mpa, l.slope, l.r_squared
+            ),
+            vec![
+                (0.0, l.intercept_mpa),
+                (s3_max, l.intercept_mpa + l.slope * s3_max),
+            ],
+            colour(2),
+            SeriesStyle::Line,
+        ));
+    }
+    p
+}
+
+/// `envelope.png`: three panels (peak, crack damage, crack initiation), each with the test
+/// points, the Hoek-Brown fits and the linear fit. The two Hoek-Brown curves coincide: both fits
+/// determine the same `A = m σc` and `B = s σc²` (`gtm_lab::hoek_brown`), only the split into
+/// σc, m and s differs, so the s-free curve covers the s = 1 one.
+pub(crate) fn envelope_plot(path: &Path, e: &EnvelopeReport) -> Result<()> {
+    let s3_max = e
+        .points
+        .iter()
+        .map(|p| p.confining_stress_mpa)
+        .fold(0.0, Real::max)
+        .max(1.0)
+        * 1.1;
+    Panels::new(3)
+        .push(envelope_panel("peak", &e.peak, s3_max))
+        .push(envelope_panel("crack damage", &e.crack_damage, s3_max))
+        .push(envelope_panel(
+            "crack initiation",
+            &e.crack_initiation,
+            s3_max,
+        ))
+        .write_png(path, 720, 600)
+}
+
+/// `cross_section.png`: the particles cut by the vertical mid plane (y = centre, x across, z up)
+/// and by the horizontal mid plane (z = centre, x across, y up), each drawn as the disc where
+/// the plane cuts the sphere, coloured by mineral, with a legend of the minerals.
+pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Result<()> {
+    let p = &sim.particles;
+    let n = p.len();
+    let (mut lo, mut hi) = (
+        gtm_core::Vec3::splat(Real::INFINITY),
+        gtm_core::Vec3::splat(Real::NEG_INFINITY),
+    );
+    for i in 0..n {
+        lo = lo.min(p.pos[i] - gtm_core::Vec3::splat(p.radius[i]));
+        hi = hi.max(p.pos[i] + gtm_core::Vec3::splat(p.radius[i]));
+    }
+    if n == 0 {
+        lo = gtm_core::Vec3::ZERO;
+        hi = gtm_core::Vec3::splat(1e-3);
+    }
+    let c = 0.5 * (lo + hi);
+    let size = hi - lo;
+    let (margin, title_h, legend_h) = (40.0, 50.0, 40.0 + 24.0 * rock.minerals.len() as f64);
+    let scale = 700.0 / size.z.max(size.y).max(1e-12); // px per metre
+    let pw = size.x * scale;
+    let title = "mid-plane sections coloured by mineral";
+    let width = (3.0 * margin + 2.0 * pw).max((Canvas::text_width(title, 2) + 80) as f64) as usize;
+    let height = (title_h + margin + scale * size.z.max(size.y) + legend_h) as usize;
+    let mut cv = Canvas::new(width, height, WHITE);
+    cv.text(margin as i64, 8, title, BLACK, 2);
+    let top = title_h;
+    cv.text(margin as i64, 30, "y = centre: x across, z up", BLACK, 1);
+    cv.text(
+        (2.0 * margin + pw) as i64,
+        30,
+        "z = centre: x across, y up",
+        BLACK,
+        1,
+    );
+    // vertical section, plane y = c.y
+    let ox = margin;
+    for i in 0..n {
+        let d = p.pos[i].y - c.y;
+        if d.abs() < p.radius[i] {
+            let r = (p.radius[i] * p.radius[i] - d * d).sqrt();
+            cv.fill_circle(
+                ox + (p.pos[i].x - lo.x) * scale,
+                top + (hi.z - p.pos[i].z) * scale,
+                r * scale,
+                colour(p.mineral[i] as usize),
+            );
+        }
+    }
+    // horizontal section, plane z = c.z
+    let ox2 = 2.0 * margin + pw;
+    for i in 0..n {
+        let d = p.pos[i].z - c.z;
+        if d.abs() < p.radius[i] {
+            let r = (p.radius[i] * p.radius[i] - d * d).sqrt();
+            cv.fill_circle(
+                ox2 + (p.pos[i].x - lo.x) * scale,
+                top + (hi.y - p.pos[i].y) * scale,
+                r * scale,
+                colour(p.mineral[i] as usize),
+            );
+        }
+    }
+    let mut y = (top + scale * size.z.max(size.y) + 20.0) as i64;
+    for (m, min) in rock.minerals.iter().enumerate() {
+        cv.fill_rect(margin as i64, y, 16, 16, colour(m));
+        cv.text(
+            margin as i64 + 24,
+            y + 1,
+            &format!(
+                "{} ({}), {:.0} %",
+                min.name,
+                min.abbreviation,
+                100.0 * min.volume_fraction
+            ),
+            BLACK,
+            2,
+        );
+        y += 24;
+    }
+    cv.write_png(path)
+}

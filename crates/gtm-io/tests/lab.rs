@@ -1,0 +1,297 @@
+//! Lab jobs end to end on tiny generated specimens (a 3 x 6 mm cylinder and a 4 x 2 mm disc of
+//! a few hundred particles, with the Lac du Bonnet rock's radius and grain seeds scaled down so
+//! that the grains fit): the run directory holds every file, the files parse, `cracks.csv` has
+//! one row per break of `summary.json`, the categories add up, and the specimen cache hands
+//! back the same specimen. Seconds each.
+
+use std::path::{Path, PathBuf};
+
+use gtm_io::lab::{
+    class_names, run_brazilian_job, run_specimen_job, run_test_in_dir, run_ucs_job,
+    specimen_cached, CacheOutcome, LabJob, Protocol, RunRecord, CRACKS_CSV_HEADER,
+    HISTORY_CRACK_COLUMNS,
+};
+use gtm_io::read_csv_table;
+use gtm_lab::{BrazilianSettings, ReportOptions, TensionSettings, TestReport, UniaxialSettings};
+use gtm_texture::rock::LAC_DU_BONNET_RON;
+use gtm_texture::{Rock, SpecimenSpec, Vessel};
+
+/// A fresh directory under the system temp dir.
+fn temp_dir(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let p = std::env::temp_dir().join(format!("gtm-io-lab-{tag}-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+/// Lac du Bonnet with `R_min` 0.2 mm and grain seeds of 1–1.5 mm.
+fn tiny_rock() -> Rock {
+    let mut r = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
+    r.packing.radius_min = 0.2e-3;
+    for m in &mut r.minerals {
+        m.seed_diameter_min = 1.0e-3;
+        m.seed_diameter_max = 1.5e-3;
+    }
+    r
+}
+
+fn cylinder() -> SpecimenSpec {
+    SpecimenSpec::new(
+        Vessel::Cylinder {
+            diameter_m: 3e-3,
+            height_m: 6e-3,
+        },
+        3,
+    )
+}
+
+fn fast_ucs() -> UniaxialSettings {
+    UniaxialSettings {
+        platen_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        ..Default::default()
+    }
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Every file of a test run exists and parses; the crack files agree with the summary.
+fn check_run_dir(dir: &Path, report: &TestReport) {
+    for f in [
+        "summary.json",
+        "history.csv",
+        "cracks.csv",
+        "cracks.pvd",
+        "cracks_0000.vtu",
+        "particles.pvd",
+        "particles_initial.vtu",
+        "particles_final.vtu",
+        "stress_strain.png",
+        "cracks.png",
+        "run.ron",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing in {}", dir.display());
+    }
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert_eq!(text, serde_json::to_string_pretty(report).unwrap() + "\n");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let back: TestReport = serde_json::from_value(v.clone()).unwrap();
+    assert_eq!(back.cracks, report.cracks);
+    for k in [
+        "peak_stress_mpa",
+        "young_modulus_gpa",
+        "poisson_ratio",
+        "crack_initiation_stress_mpa",
+        "crack_initiation_method",
+        "crack_damage_stress_mpa",
+        "tensile_strength_mpa",
+        "particles",
+        "contacts",
+        "steps",
+        "run_time_s",
+        "quasi_static_ratio_max",
+    ] {
+        assert!(v.get(k).is_some(), "summary.json lacks {k}");
+    }
+    // cracks.csv: one row per break, the categories add up.
+    let text = std::fs::read_to_string(dir.join("cracks.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(CRACKS_CSV_HEADER));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let c = &report.cracks;
+    assert_eq!(rows.len() as u64, c.total);
+    assert!(c.total > 0, "the test broke nothing");
+    let ncol = CRACKS_CSV_HEADER.split(',').count();
+    assert!(rows.iter().all(|r| r.len() == ncol));
+    let cat = |name: &str| rows.iter().filter(|r| r[12] == name).count() as u64;
+    assert_eq!(cat("intra_grain_tensile"), c.intra_grain_tensile);
+    assert_eq!(cat("intra_grain_shear"), c.intra_grain_shear);
+    assert_eq!(cat("grain_boundary_tensile"), c.grain_boundary_tensile);
+    assert_eq!(cat("grain_boundary_shear"), c.grain_boundary_shear);
+    assert_eq!(
+        c.intra_grain_tensile
+            + c.intra_grain_shear
+            + c.grain_boundary_tensile
+            + c.grain_boundary_shear,
+        c.total
+    );
+    assert_eq!(c.by_class.iter().map(|k| k.total).sum::<u64>(), c.total);
+    for r in &rows {
+        r[0].parse::<u64>().unwrap();
+        for f in &r[1..10] {
+            f.parse::<f64>().unwrap();
+        }
+        assert!(
+            r[14].starts_with("intra:") || r[14].starts_with("boundary:"),
+            "{}",
+            r[14]
+        );
+    }
+    // history.csv: numbers, cumulative crack columns that add up per row.
+    let (cols, data) = read_csv_table(&dir.join("history.csv")).unwrap();
+    assert_eq!(data.len(), report.samples);
+    let at = |name: &str| cols.iter().position(|c| c == name).unwrap();
+    let total = at(HISTORY_CRACK_COLUMNS[0]);
+    for row in &data {
+        let sum: f64 = HISTORY_CRACK_COLUMNS[1..].iter().map(|c| row[at(c)]).sum();
+        assert_eq!(sum, row[total]);
+    }
+    assert!(data.windows(2).all(|w| w[1][total] >= w[0][total]));
+    assert!(data.last().unwrap()[total] <= c.total as f64);
+    if report.stop_reason == "post_peak" {
+        // The test stops right after its last sample: that sample has seen every break.
+        assert_eq!(data.last().unwrap()[total], c.total as f64);
+    }
+    // VTK index and PNG files.
+    let pvd = std::fs::read_to_string(dir.join("cracks.pvd")).unwrap();
+    assert!(pvd.contains("cracks_0000.vtu"));
+    let png = std::fs::read(dir.join("stress_strain.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // run.ron reads back.
+    let rec: RunRecord =
+        ron::from_str(&std::fs::read_to_string(dir.join("run.ron")).unwrap()).unwrap();
+    assert!(rec.protocol.is_some() && rec.sim_settings.unwrap().record_cracks);
+}
+
+#[test]
+fn ucs_job_and_tension_write_consistent_run_directories() {
+    let root = temp_dir("ucs");
+    let cache = root.join("cache");
+    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("ucs"));
+    job.cache_dir = Some(cache.clone());
+    job.crack_frames = 4;
+    let mut events = 0usize;
+    let run = run_ucs_job(&job, &fast_ucs(), &mut |_| events += 1).unwrap();
+    assert!(events > 10);
+    assert!(matches!(run.specimen, CacheOutcome::Stored(_)));
+    let r = &run.report;
+    assert!(r.particles > 150 && r.particles < 600, "{}", r.particles);
+    assert!(r.peak_stress_mpa > 1.0, "{}", r.peak_stress_mpa);
+    assert!(r.young_modulus_gpa.unwrap() > 1.0);
+    assert_eq!(r.stop_reason, "post_peak");
+    check_run_dir(&run.dir, r);
+    assert!(run.dir.join("cracks_0003.vtu").is_file());
+    eprintln!(
+        "tiny UCS: {} particles, peak {:.2} MPa, E {:.2} GPa, nu {:.3}, {} cracks, {} steps, {:.2} s",
+        r.particles,
+        r.peak_stress_mpa,
+        r.young_modulus_gpa.unwrap(),
+        r.poisson_ratio.unwrap_or(f64::NAN),
+        r.cracks.total,
+        r.steps,
+        r.run_time_s
+    );
+
+    // The cached specimen comes back bit for bit; a second run replaces the directory.
+    let (s, c) = specimen_cached(&job.rock, &job.spec, Some(&cache), &mut |_, _| {}).unwrap();
+    assert!(matches!(c, CacheOutcome::Hit(_)));
+    assert_eq!(s.sim.particles.len(), r.particles);
+    let again = run_ucs_job(&job, &fast_ucs(), &mut |_| {}).unwrap();
+    assert!(matches!(again.specimen, CacheOutcome::Hit(_)));
+    assert_eq!(again.report.peak_stress_mpa, r.peak_stress_mpa);
+    assert_eq!(again.report.cracks, r.cracks);
+
+    // Direct tension on the same specimen through the core function.
+    let names = class_names(&s.classes);
+    let tension = Protocol::DirectTension(TensionSettings {
+        grip_thickness_m: 1.0e-3,
+        grip_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        ..Default::default()
+    });
+    let rec: RunRecord =
+        ron::from_str(&std::fs::read_to_string(run.dir.join("run.ron")).unwrap()).unwrap();
+    let dir = root.join("tension");
+    let t = run_test_in_dir(
+        &s.sim,
+        &names,
+        &tension,
+        "direct tension",
+        &rec,
+        &ReportOptions::default(),
+        3,
+        &dir,
+        &mut |_| {},
+    )
+    .unwrap();
+    let ts = t.tensile_strength_mpa.unwrap();
+    assert!(ts > 0.1 && ts < r.peak_stress_mpa, "TS {ts} MPa");
+    assert!(t.cracks.tensile > t.cracks.shear, "{:?}", t.cracks);
+    check_run_dir(&dir, &t);
+    eprintln!(
+        "tiny tension: TS {ts:.3} MPa, {} cracks, {} steps",
+        t.cracks.total, t.steps
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn brazilian_job_loads_a_generated_disc_across_its_axis() {
+    let root = temp_dir("braz");
+    let spec = SpecimenSpec::new(
+        Vessel::Cylinder {
+            diameter_m: 4e-3,
+            height_m: 2e-3,
+        },
+        5,
+    );
+    let job = LabJob::new(tiny_rock(), "test:tiny", spec, &root.join("b"));
+    let s = BrazilianSettings {
+        platen_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        ..Default::default()
+    };
+    let run = run_brazilian_job(&job, &s, &mut |_| {}).unwrap();
+    let r = &run.report;
+    let (d, t) = r.disc_size_mm.unwrap();
+    assert!(
+        (d - 4.0).abs() < 0.5 && (t - 2.0).abs() < 0.5,
+        "{d} x {t} mm"
+    );
+    assert!(r.tensile_strength_mpa.unwrap() > 0.1);
+    check_run_dir(&run.dir, r);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn specimen_job_writes_its_files_and_refuses_a_foreign_directory() {
+    let root = temp_dir("spec");
+    let out = root.join("specimen");
+    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &out);
+    job.cache_dir = Some(root.join("cache"));
+    let run = run_specimen_job(&job, &mut |_| {}).unwrap();
+    for f in [
+        "specimen_stats.json",
+        "specimen.vtu",
+        "contacts.vtu",
+        "cross_section.png",
+        "run.ron",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let v = read_json(&out.join("specimen_stats.json"));
+    assert_eq!(v["particles"], run.stats.particles);
+    assert_eq!(v["flat_joints"], run.bonds.1);
+    let vtu = std::fs::read_to_string(out.join("contacts.vtu")).unwrap();
+    assert!(vtu.contains(&format!("NumberOfPoints=\"{}\"", run.bonds.0 + run.bonds.1)));
+    // A second run loads the cached specimen and replaces the directory.
+    let again = run_specimen_job(&job, &mut |_| {}).unwrap();
+    assert!(matches!(again.specimen, CacheOutcome::Hit(_)));
+    // A non-empty directory that is not a run directory is refused, naming --out.
+    let foreign = root.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    job.out_dir = foreign.clone();
+    let e = run_specimen_job(&job, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("--out") && e.contains("foreign"), "{e}");
+    assert!(foreign.join("notes.txt").is_file());
+    let _ = std::fs::remove_dir_all(&root);
+}
