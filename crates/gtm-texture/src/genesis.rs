@@ -37,13 +37,18 @@
 //!    final criteria: mean wall stress within [`MEAN_STRESS_TOLERANCE`], every wall within
 //!    [`WALL_STRESS_TOLERANCE`], ratio ≤ [`UFR_TOLERANCE`], held for two checks; at most
 //!    [`MAX_SERVO_STEPS`].
-//! 8. **Removal.** If the stress criteria hold, the remaining floaters are removed and the servo
-//!    runs again (≤ `MAX_SERVO_STEPS / 4`), up to `4 ·` [`FLOATER_ROUNDS`] rounds (a removal can
-//!    leave a neighbour with fewer than 3 contacts). Floaters are never removed from a packing
-//!    that is not at σ0; `floaters_left` reports those that remain. Enlarging floaters of the
-//!    frictional packing instead (moved to the largest empty sphere of their cage, touching three
-//!    surfaces with an overlap of 10⁻⁶ R) was tried: most of them lost their contacts again in
-//!    the next servo and the removals that followed were larger, so it was dropped.
+//! 8. **Removal.** If the stress criteria hold, the particles outside the 3-core of the contact
+//!    graph (fewer than 3 active contacts, counted again after each removal, so a whole cascade
+//!    goes at once) are removed and the servo runs again (≤ `MAX_SERVO_STEPS / 4`);
+//!    [`REMOVAL_ROUNDS`] such rounds (each servo opens a few contacts again, about 0.5 % of the
+//!    particles), then one last cut without a servo. Removed particles become ghosts until the
+//!    end (radius 10⁻⁶ of their own, no contacts) so that the frictional contacts keep their
+//!    shear state. The reported stresses, unbalanced-force ratio and `floaters_left` are those of
+//!    one force evaluation of the final configuration. Floaters are never removed from a packing
+//!    that is not at σ0. Enlarging floaters of the frictional packing instead (moved to the
+//!    largest empty sphere of their cage, touching three surfaces with an overlap of 10⁻⁶ R) was
+//!    tried: most of them lost their contacts again in the next servo and the removals that
+//!    followed were larger, so it was dropped.
 //! 9. The vessel is the nominal one throughout; the radii end at `radius_scale` times the drawn
 //!    ones (reported), as in Potyondy & Cundall's procedure.
 //! 10. The particles are stored in Morton order ([`gtm_geom::space_filling_order`], cell `2 Rmax`),
@@ -78,6 +83,8 @@ pub const SERVO_INTERVAL: u64 = 40;
 pub const GROWTH_UPDATES: usize = 60;
 /// Largest relative radius change of one servo update.
 pub const MAX_RADIUS_STEP: Real = 5e-3;
+/// Rounds of floater removal followed by a servo; one more cut without a servo ends it.
+pub const REMOVAL_ROUNDS: usize = 2;
 /// Rounds of floater treatment.
 pub const FLOATER_ROUNDS: usize = 4;
 /// Largest number of DEM steps of one servo equilibration.
@@ -412,6 +419,47 @@ fn wall_distances(walls: &[Wall], x: Vec3) -> Vec<Real> {
             }
         })
         .collect()
+}
+
+/// The particles of the 3-core of the active-contact graph (walls count as neighbours that are
+/// never removed; ghosts are already removed): repeatedly drop every particle with fewer than 3
+/// active contacts to particles still kept, so that a removal that leaves a neighbour with 2 contacts removes that neighbour
+/// in the same round. Returns the keep mask.
+fn three_core(sim: &Simulation, ghost: &[bool]) -> Vec<bool> {
+    let n = sim.particles.len();
+    let out = sim.contact_outputs();
+    let [lin, wall, end, ..] = sim.output_offsets();
+    let mut count = vec![0u32; n];
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (k, [i, j]) in sim.linear_contacts().pairs.iter().enumerate() {
+        if out[lin + k].active {
+            count[*i as usize] += 1;
+            count[*j as usize] += 1;
+            adj[*i as usize].push(*j);
+            adj[*j as usize].push(*i);
+        }
+    }
+    for (k, [i, _]) in sim.wall_contacts().pairs.iter().enumerate() {
+        if wall + k < end && out[wall + k].active {
+            count[*i as usize] += 1;
+        }
+    }
+    let mut keep: Vec<bool> = ghost.iter().map(|g| !g).collect();
+    let mut stack: Vec<usize> = (0..n).filter(|&i| keep[i] && count[i] < 3).collect();
+    for &i in &stack {
+        keep[i] = false;
+    }
+    while let Some(i) = stack.pop() {
+        for &j in &adj[i] {
+            let j = j as usize;
+            count[j] -= 1;
+            if keep[j] && count[j] < 3 {
+                keep[j] = false;
+                stack.push(j);
+            }
+        }
+    }
+    keep
 }
 
 /// Mean stress of the assembly from an affine expansion: `M = (1/3V) Σ_c k_n d_c²` over the
@@ -794,47 +842,91 @@ pub fn pack(
         let (s, worst) = wall_stress(sim, target);
         (s / target - 1.0).abs() <= MEAN_STRESS_TOLERANCE && worst <= WALL_STRESS_TOLERANCE
     };
-    let mut left = sim.contact_counts().iter().filter(|&&c| c < 3).count();
-    let mut steps = 0u64;
-    // Remove the last few, from a packing at σ0 only (removal can leave neighbours with < 3
-    // contacts: up to 4 · FLOATER_ROUNDS rounds).
-    for _ in 0..4 * FLOATER_ROUNDS {
+    // Remove the last floaters, from a packing at σ0 only. A removed particle first becomes a
+    // ghost (radius 10⁻⁶ of its own, at rest, no contacts) so that the frictional contacts of the
+    // others keep their shear state (a new simulation would start every contact from zero shear
+    // force and the packing would rearrange); ghosts are dropped at the end. Each round removes
+    // the whole cascade at once (the complement of the 3-core of the contact graph); the servo
+    // after it can still open a few contacts (about 0.5 % of the particles each time, and more
+    // after each further round: a cascade), so after REMOVAL_ROUNDS rounds with a servo a last
+    // cut is made without one.
+    let mut ghost = vec![false; sim.particles.len()];
+    let floaters = |sim: &Simulation, ghost: &[bool]| {
+        sim.contact_counts()
+            .iter()
+            .zip(ghost)
+            .filter(|(&c, &g)| c < 3 && !g)
+            .count()
+    };
+    let mut left = floaters(&sim, &ghost);
+    let mut last_cut = 0usize;
+    for round in 0..=REMOVAL_ROUNDS {
         if left == 0 || !stress_ok(&sim) {
             break;
         }
-        let keep: Vec<bool> = sim.contact_counts().iter().map(|&c| c >= 3).collect();
-        removed += left;
-        let mut ps = std::mem::take(&mut sim.particles);
-        ps.retain(&keep);
-        for v in ps.vel.iter_mut().chain(ps.omega.iter_mut()) {
-            *v = Vec3::ZERO;
+        let keep = three_core(&sim, &ghost);
+        if round == REMOVAL_ROUNDS {
+            // The last cut is not followed by a servo: every kept particle has at least three
+            // active contacts with kept particles or walls at this configuration.
+            for i in 0..keep.len() {
+                if !keep[i] && !ghost[i] {
+                    ghost[i] = true;
+                    removed += 1;
+                    last_cut += 1;
+                    let r = sim.particles.radius[i];
+                    sim.particles.set_radius(i, 1e-6 * r)?;
+                }
+            }
+            break;
         }
-        steps += sim.step;
-        let (mats, walls, set) = (
-            sim.materials.clone(),
-            sim.walls.clone(),
-            sim.settings.clone(),
-        );
-        sim = Simulation::new(ps, mats, walls, set)?;
+        for i in 0..keep.len() {
+            if !keep[i] && !ghost[i] {
+                ghost[i] = true;
+                removed += 1;
+                let r = sim.particles.radius[i];
+                sim.particles.set_radius(i, 1e-6 * r)?;
+                sim.particles.vel[i] = Vec3::ZERO;
+                sim.particles.omega[i] = Vec3::ZERO;
+            }
+        }
+        sim.invalidate();
         eq = radius_servo(&mut sim, target, volume, tol, MAX_SERVO_STEPS / 4)?;
         scale *= eq.scale;
-        left = sim.contact_counts().iter().filter(|&&c| c < 3).count();
+        left = floaters(&sim, &ghost);
         dbg_line(
             &sim,
             &format!("removed {removed}, conv {}", eq.converged),
             target,
         );
     }
-    eq.stress = wall_stress(&sim, target).0;
+    let dem_steps = sim.step;
     progress("ordering", 0.95);
+    // Evaluate the contact forces of the final configuration once (nothing moves; the frictional
+    // contacts keep their shear state): the reported stresses, ratio and floaters are those of
+    // the specimen handed on. Then drop the ghosts.
+    sim.invalidate();
+    sim.compute_forces()?;
+    left = sim
+        .contact_counts()
+        .iter()
+        .zip(&ghost)
+        .filter(|(&c, &g)| c < 3 && !g)
+        .count();
+    eq.stress = wall_stress(&sim, target).0;
     let wall_stress_pa = sim
         .walls
         .iter()
         .map(|w| (w.name.clone(), w.stress()))
         .collect();
     let ufr = sim.unbalanced_force_ratio();
-    let dem_steps = steps + sim.step;
-    let mut ps = sim.particles;
+    dbg_line(
+        &sim,
+        &format!("final: {last_cut} removed without a servo"),
+        target,
+    );
+    let mut ps = std::mem::take(&mut sim.particles);
+    let keep: Vec<bool> = ghost.iter().map(|g| !g).collect();
+    ps.retain(&keep);
     let perm = gtm_geom::space_filling_order(&ps.pos, 2.0 * rmax);
     ps.permute(&perm);
     for k in 0..ps.len() {
