@@ -123,3 +123,34 @@ fn a_run_far_above_the_limit_stops_with_an_error_not_nan() {
     }
     assert!(sim2.particles.pos.iter().all(|x| x.is_finite()));
 }
+
+/// Above the stable limit (allowed), a damped run stops with `Unstable` before any NaN, and the
+/// energy ledger is kept although `track_energy` is off (the energy watch of `Simulation::step`;
+/// the chain diverges within 60 steps, so here the displacement guard fires first — the lab
+/// case at twice the limit, where the energy balance opens slowly, is in `cargo xtask stability`).
+#[test]
+fn a_damped_run_above_the_limit_is_an_error_and_keeps_the_ledger() {
+    let sim = chain(SimSettings::default()).unwrap();
+    let mut s = chain(SimSettings {
+        fixed_timestep_s: Some(1.2 * sim.dt_critical),
+        allow_above_stable_limit: true,
+        local_damping: 0.3,
+        ..Default::default()
+    })
+    .unwrap();
+    assert!(!s.settings.track_energy);
+    let mut failed = None;
+    for _ in 0..100_000 {
+        if let Err(e) = s.step() {
+            failed = Some(e);
+            break;
+        }
+    }
+    let e = failed.expect("the run must stop with an error");
+    assert!(matches!(e, GtmError::Unstable { .. }), "{e}");
+    assert!(s.particles.pos.iter().all(|x| x.is_finite()));
+    assert!(
+        s.energy.reference.is_some(),
+        "the ledger is kept above the limit"
+    );
+}

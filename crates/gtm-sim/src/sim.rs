@@ -27,6 +27,13 @@ use gtm_integrate::{critical_timestep, density_scaling, leapfrog_with, MotionSet
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Steps between two energy-balance checks of a run above the stable time-step limit.
+pub const ENERGY_WATCH_INTERVAL: u64 = 10;
+/// Largest relative energy-balance error `|H − H0 + D − W| / (|W| + D)` tolerated above the
+/// stable limit (measured: 8e-3 to 4e-2 at or below the limit on the lab tests, 0.83 at twice
+/// the limit).
+pub const ENERGY_WATCH_LIMIT: Real = 0.1;
+
 /// Run settings of a simulation. SI units.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -726,10 +733,17 @@ impl Simulation {
     }
 
     /// One cycle: forces, walls and servo, law of motion, energy, wall motion.
+    ///
+    /// Above the stable limit (`dt > dt_critical`, only with `allow_above_stable_limit`) the
+    /// energy ledger is kept whatever `track_energy` says, and every
+    /// [`ENERGY_WATCH_INTERVAL`] steps the relative balance error
+    /// `|H − H0 + D − W| / (|W| + D)` is checked: above [`ENERGY_WATCH_LIMIT`] the run stops with
+    /// [`GtmError::Unstable`] instead of producing energy from nothing.
     pub fn step(&mut self) -> Result<()> {
         let sums = self.compute_forces()?;
         let dt = self.dt;
-        let track = self.settings.track_energy;
+        let above_limit = self.dt_critical > 0.0 && dt > self.dt_critical * (1.0 + 1e-12);
+        let track = self.settings.track_energy || above_limit;
         // Walls: forces, stresses, servo.
         self.measure_walls();
         let mut old_wall_v = std::mem::take(&mut self.scratch.wall_velocities);
@@ -790,6 +804,22 @@ impl Simulation {
         update_areas(&mut self.walls);
         self.time += dt;
         self.step += 1;
+        if above_limit && self.step % ENERGY_WATCH_INTERVAL == 0 {
+            let led = &self.energy;
+            let scale = led.external_work().abs() + led.dissipated();
+            let err = led.balance_error().abs();
+            if scale > 0.0 && err > ENERGY_WATCH_LIMIT * scale {
+                return Err(GtmError::Unstable {
+                    step: self.step,
+                    particle: 0,
+                    what: format!(
+                        "the time step {dt:.4e} s is {:.2} times the stable limit and the energy balance is open by {:.1} % of the work and dissipation; lower `timestep_factor` to 1 or below",
+                        dt / self.dt_critical,
+                        100.0 * err / scale
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 
