@@ -5,11 +5,31 @@
 //!   full step) and print their throughput (pairs or contacts per second) in one table.
 //! * `cargo xtask ci`: what CI runs (`.ci/run`): fmt check, clippy with `-D warnings`, the tests,
 //!   the doc build.
+//! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`stability`]).
+//! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps ([`sweep`]).
+//! * `cargo xtask convergence`: error against run time ([`convergence`]).
+//! * `cargo xtask report`: every study's Markdown summary gathered into `results/REPORT.md`.
+//!
+//! The studies share the options `--results DIR` (default `results/` in the workspace),
+//! `--jobs N` (cases at the same time, default the number of cores), `--threads-per-case N`
+//! (default 1) and `--fail-fast`; they run on the executor of [`executor`]: results are cached
+//! by their inputs and an interrupted study resumes where it stopped.
+
+mod cases;
+mod convergence;
+mod executor;
+mod output;
+mod report;
+mod stability;
+mod sweep;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use cases::Size;
+use executor::Study;
 
 #[derive(Parser)]
 #[command(name = "cargo xtask", about = "gtm project workflows")]
@@ -30,6 +50,81 @@ enum Job {
     },
     /// Run what CI runs: fmt check, clippy -D warnings, tests, docs.
     Ci,
+    /// The stability matrix on tiny specimens: stable, clear error, or FAILED per case.
+    Stability {
+        /// Only the cases whose name contains this text.
+        #[arg(long)]
+        only: Option<String>,
+        /// Specimen size.
+        #[arg(long, value_enum, default_value_t = Size::Tiny)]
+        size: Size,
+        #[command(flatten)]
+        run: RunOptions,
+    },
+    /// A parameter sweep: aspect-ratio, dip-angle or confining.
+    Sweep {
+        /// Which sweep.
+        #[arg(value_enum)]
+        kind: sweep::SweepKind,
+        /// Seeds per case (mean and spread over them).
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// Specimen size (small: 10 x 20 mm cylinder, about 2,200 particles).
+        #[arg(long, value_enum, default_value_t = Size::Small)]
+        size: Size,
+        /// Confining stresses of the `confining` sweep, MPa (the uniaxial test is added).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![5.0, 10.0, 20.0, 40.0])]
+        confining_mpa: Vec<f64>,
+        #[command(flatten)]
+        run: RunOptions,
+    },
+    /// Error against run time of the uniaxial and tension tests, and the recommended setting.
+    Convergence {
+        /// Specimen size.
+        #[arg(long, value_enum, default_value_t = Size::Small)]
+        size: Size,
+        /// Run the stability matrix instead (`cargo xtask stability`, tiny specimens; `--size` is
+        /// not used).
+        #[arg(long)]
+        stability: bool,
+        #[command(flatten)]
+        run: RunOptions,
+    },
+    /// Gather every study's Markdown summary into `<results>/REPORT.md`.
+    Report {
+        /// Results directory.
+        #[arg(long, default_value_os_t = workspace_root().join("results"))]
+        results: PathBuf,
+    },
+}
+
+/// Options shared by the studies.
+#[derive(clap::Args, Debug, Clone)]
+struct RunOptions {
+    /// Results directory (relative paths are taken from the current directory).
+    #[arg(long, default_value_os_t = workspace_root().join("results"))]
+    results: PathBuf,
+    /// Cases run at the same time (default: the number of cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Threads of each case's simulation.
+    #[arg(long, default_value_t = 1)]
+    threads_per_case: usize,
+    /// Stop starting new cases after the first failed one (the next run resumes).
+    #[arg(long)]
+    fail_fast: bool,
+}
+
+impl RunOptions {
+    fn study(&self, name: &str, version: u32) -> Study {
+        let mut s = Study::new(name, version, &self.results);
+        if let Some(j) = self.jobs {
+            s.jobs = j.max(1);
+        }
+        s.threads_per_case = self.threads_per_case.max(1);
+        s.fail_fast = self.fail_fast;
+        s
+    }
 }
 
 fn workspace_root() -> PathBuf {
@@ -91,7 +186,66 @@ fn main() -> Result<()> {
             cargo(&root, &["test", "--workspace"])?;
             cargo(&root, &["doc", "--workspace", "--no-deps"])
         }
+        Job::Stability { only, size, run } => run_stability(&run, size, only.as_deref()),
+        Job::Convergence {
+            stability: true,
+            run,
+            ..
+        } => run_stability(&run, Size::Tiny, None),
+        Job::Convergence { size, run, .. } => {
+            let study = run.study(&convergence::study_name(size), convergence::VERSION);
+            let rows = convergence::run(&study, size)?;
+            for r in convergence::recommend(&rows) {
+                println!(
+                    "{:<16} recommended: {} (max error {} %)",
+                    r.level.factor,
+                    r.level.shown,
+                    output::num(r.max_error.map(|e| 100.0 * e), 2)
+                );
+            }
+            println!("written: {}", study.dir().join("convergence.md").display());
+            Ok(())
+        }
+        Job::Report { results } => {
+            let (path, n) = report::gather(&results)?;
+            println!("{n} studies gathered into {}", path.display());
+            Ok(())
+        }
+        Job::Sweep {
+            kind,
+            seeds,
+            size,
+            confining_mpa,
+            run,
+        } => {
+            let o = sweep::SweepOptions {
+                kind,
+                seeds,
+                size,
+                confining_mpa,
+            };
+            let study = run.study(&sweep::study_name(kind, size), sweep::VERSION);
+            let (rows, failed) = sweep::run(&study, &o)?;
+            println!(
+                "{} case(s) finished, {} failed; written: {}",
+                rows.len(),
+                failed.len(),
+                study.dir().join("summary.md").display()
+            );
+            for (l, e) in &failed {
+                println!("FAILED {l}: {e}");
+            }
+            Ok(())
+        }
     }
+}
+
+fn run_stability(run: &RunOptions, size: Size, only: Option<&str>) -> Result<()> {
+    let study = run.study("stability", stability::VERSION);
+    let rows = stability::run(&study, size, only)?;
+    stability::print(&rows);
+    println!("written: {}", study.dir().join("matrix.md").display());
+    Ok(())
 }
 
 /// One measured benchmark.
@@ -151,4 +305,92 @@ fn collect(dir: &Path, rows: &mut Vec<Row>) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Helpers shared by the unit tests.
+#[cfg(test)]
+pub(crate) mod test_util {
+    use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+    use gtm_core::material::Material;
+    use gtm_core::particles::ParticleStore;
+    use gtm_core::Vec3;
+    use gtm_sim::samples::relaxed_box_packing;
+    use gtm_sim::{BondChoice, SimSettings, Simulation};
+    use std::path::PathBuf;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    /// A fresh directory under the system temp dir, removed on drop.
+    pub struct TempDir(pub PathBuf);
+
+    impl TempDir {
+        /// `xtask-<tag>-<pid>-<n>` under the temp dir, empty.
+        pub fn new(tag: &str) -> Self {
+            static N: AtomicU64 = AtomicU64::new(0);
+            let p = std::env::temp_dir().join(format!(
+                "xtask-{tag}-{}-{}",
+                std::process::id(),
+                N.fetch_add(1, Ordering::Relaxed)
+            ));
+            let _ = std::fs::remove_dir_all(&p);
+            std::fs::create_dir_all(&p).unwrap();
+            TempDir(p)
+        }
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    /// A small flat-jointed box of about 200 spheres (no texture), for settings tests.
+    pub fn bonded_block() -> Simulation {
+        let mm = 1e-3;
+        let (pos, rad) = relaxed_box_packing(
+            200,
+            Vec3::new(3.0, 3.0, 6.0) * mm,
+            0.3 * mm,
+            0.5 * mm,
+            3,
+            20,
+        );
+        let mut p = ParticleStore::new();
+        for (x, r) in pos.iter().zip(&rad) {
+            p.push(*x, *r, 2650.0, 0).unwrap();
+        }
+        let mat = Material {
+            name: "rock".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: 20e9,
+            stiffness_ratio: 1.5,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        let settings = SimSettings {
+            local_damping: 0.7,
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
+        let radius = sim.particles.radius.clone();
+        let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
+        sim.install_bonds(0.05 * 0.3 * mm, |c| {
+            let fj = FlatJointParams::ball_ball(
+                20e9,
+                1.5,
+                radius[c.i],
+                radius[c.j],
+                1.0,
+                0.5,
+                strength,
+                1,
+                3,
+                Microstructure::Bonded,
+            )
+            .unwrap();
+            Some((BondChoice::FlatJoint(fj), 0))
+        })
+        .unwrap();
+        sim
+    }
 }
