@@ -35,7 +35,8 @@ pub struct TriaxialSettings {
     pub platen_speed_m_s: Real,
     /// Steps of the velocity ramp.
     pub ramp_steps: u64,
-    /// Largest servo speed of the walls \[m/s\].
+    /// Largest servo speed of the walls \[m/s\] (default 0.5: with 0.05 the wall lagged the
+    /// dilation of the rupture and σ3 departed by up to 7-8 % after the peak at σ3 = 10 MPa).
     pub servo_max_speed_m_s: Real,
     /// Relative tolerance on σ3 that ends the hydrostatic stage \[-\].
     pub hydrostatic_tolerance: Real,
@@ -57,7 +58,7 @@ impl Default for TriaxialSettings {
             confining_stress_pa: 10e6,
             platen_speed_m_s: 0.02,
             ramp_steps: 2000,
-            servo_max_speed_m_s: 0.05,
+            servo_max_speed_m_s: 0.5,
             hydrostatic_tolerance: 0.01,
             hydrostatic_max_steps: 200_000,
             stop_fraction: 0.8,
