@@ -10,13 +10,18 @@
 //!   ([`RunFile`]: key, study, version, the case itself, the outcome, run time, threads), written
 //!   atomically (temporary file + rename, [`gtm_io::atomic::write_json_atomic`]): a file is
 //!   either complete or absent, never half-written.
-//! * On a later run a case whose file exists, parses, and holds **the same case** (compared as
-//!   RON text, so a hash collision or an edited file never hands back the wrong result) with a
-//!   finished outcome is **not run again**. A file that does not parse is ignored and
-//!   overwritten.
+//! * On a later run a case whose file exists, parses, and holds **the same inputs** (its key and
+//!   the RON text the key was computed from, so a hash collision or a file copied under another
+//!   name never hands back the wrong result) with a finished outcome is **not run again**. A
+//!   file that does not parse is ignored and overwritten. The JSON is read with serde_json's
+//!   exact float parsing (`float_roundtrip`), so a reused output is bit for bit the one
+//!   computed.
 //! * A case that returns an error or panics is recorded as [`RunOutcome::Failed`] with its
 //!   message, and the study goes on with the other cases. Failed cases are run again on the
 //!   next invocation (their failure may have been fixed); finished ones are not.
+//! * The key sees the inputs, the study version and (through the cases) the genesis version,
+//!   not the code of the engine or of the protocols: after such a change run the study with
+//!   [`Study::rerun`] (`--rerun`), which ignores the finished files and overwrites them.
 //! * With [`Study::fail_fast`] a failure stops the study: cases not yet started are skipped
 //!   (not recorded) — the same state as a study killed at that point, which the next
 //!   invocation resumes.
@@ -83,6 +88,11 @@ pub struct RunFile<C, O> {
     pub version: u32,
     /// Human label of the case.
     pub label: String,
+    /// The RON text the key was computed from: compared on loading, so that a hash collision
+    /// never hands back the result of other inputs (empty in files of the first format, which
+    /// are matched by their key alone).
+    #[serde(default)]
+    pub inputs_ron: String,
     /// The inputs.
     pub case: C,
     /// The result.
@@ -117,6 +127,9 @@ pub struct Study {
     pub threads_per_case: usize,
     /// Stop starting new cases after the first failure.
     pub fail_fast: bool,
+    /// Run every case again, ignoring finished run files (the key sees the inputs, the study
+    /// version and the genesis version, not the engine or protocol code).
+    pub rerun: bool,
     /// Print one line per case to stderr.
     pub verbose: bool,
 }
@@ -143,6 +156,7 @@ impl Study {
             jobs: default_jobs(),
             threads_per_case: 1,
             fail_fast: false,
+            rerun: false,
             verbose: true,
         }
     }
@@ -157,14 +171,21 @@ impl Study {
         self.dir().join("runs")
     }
 
-    /// The key of a case: FNV-1a of the RON text of `(study, version, case)`.
+    /// The RON text of `(study, version, case)`, which the key hashes.
+    ///
+    /// # Errors
+    /// When the case cannot be serialised to RON.
+    pub fn inputs_ron<C: Serialize>(&self, case: &C) -> Result<String> {
+        ron::to_string(&(&self.name, self.version, case))
+            .context("serialising a case to RON for its key")
+    }
+
+    /// The key of a case: FNV-1a of [`Study::inputs_ron`].
     ///
     /// # Errors
     /// When the case cannot be serialised to RON.
     pub fn key<C: Serialize>(&self, case: &C) -> Result<u64> {
-        let text = ron::to_string(&(&self.name, self.version, case))
-            .context("serialising a case to RON for its key")?;
-        Ok(gtm_texture::fnv1a64(text.as_bytes()))
+        Ok(gtm_texture::fnv1a64(self.inputs_ron(case)?.as_bytes()))
     }
 
     /// The run file of a case.
@@ -186,7 +207,9 @@ impl Study {
         let path = self.run_file_path(case).ok()?;
         let text = std::fs::read_to_string(path).ok()?;
         let file: RunFile<C, O> = serde_json::from_str(&text).ok()?;
-        let same = ron::to_string(&file.case).ok()? == ron::to_string(case).ok()?;
+        let inputs = self.inputs_ron(case).ok()?;
+        let same = file.key == key_hex(gtm_texture::fnv1a64(inputs.as_bytes()))
+            && (file.inputs_ron.is_empty() || file.inputs_ron == inputs);
         (same && file.version == self.version && file.outcome.finished().is_some()).then_some(file)
     }
 
@@ -216,8 +239,12 @@ impl Study {
             }
         };
         let one = |case: &C| -> Result<Option<CaseRun<C, O>>> {
-            let key = self.key(case)?;
-            if let Some(file) = self.load_finished::<C, O>(case) {
+            let inputs_ron = self.inputs_ron(case)?;
+            let key = gtm_texture::fnv1a64(inputs_ron.as_bytes());
+            if let Some(file) = (!self.rerun)
+                .then(|| self.load_finished::<C, O>(case))
+                .flatten()
+            {
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;
                 say(format!(
                     "[{k}/{total}] {} (reused {})",
@@ -255,6 +282,7 @@ impl Study {
                 study: self.name.clone(),
                 version: self.version,
                 label: label.clone(),
+                inputs_ron,
                 case: case.clone(),
                 outcome,
                 run_time_s,
@@ -382,7 +410,9 @@ mod tests {
         (0..8)
             .map(|id| Fake {
                 id,
-                x: id as f64 * 0.5,
+                // Not exactly representable, and with 17 significant digits: the comparison on
+                // loading must not depend on how JSON writes and parses floats.
+                x: id as f64 / 3.0 + 0.1 + 1e-9 * std::f64::consts::PI,
             })
             .collect()
     }
@@ -410,6 +440,7 @@ mod tests {
         let s = study(&d.0);
         let a = Fake { id: 1, x: 0.5 };
         let b = Fake { id: 1, x: 0.25 };
+        assert_eq!(s.inputs_ron(&a).unwrap(), "(\"fake\",1,(id:1,x:0.5))");
         assert_eq!(s.key(&a).unwrap(), s.key(&a.clone()).unwrap());
         assert_ne!(s.key(&a).unwrap(), s.key(&b).unwrap());
         let s2 = Study {
@@ -464,6 +495,13 @@ mod tests {
         // Third run: nothing runs.
         s.run(&cs, f).unwrap();
         assert_eq!(count(&ran), vec![1, 1, 1, 2, 1, 1, 1, 1]);
+        // With `rerun`, everything runs again.
+        let again = Study {
+            rerun: true,
+            ..s.clone()
+        };
+        again.run(&cs, f).unwrap();
+        assert_eq!(count(&ran), vec![2, 2, 2, 3, 2, 2, 2, 2]);
     }
 
     /// A panicking case is recorded, the others finish; with `fail_fast` (a study killed at that

@@ -12,7 +12,7 @@
 //!
 //! The studies share the options `--results DIR` (default `results/` in the workspace),
 //! `--jobs N` (cases at the same time, default the number of cores), `--threads-per-case N`
-//! (default 1) and `--fail-fast`; they run on the executor of [`executor`]: results are cached
+//! (default 1), `--fail-fast` and `--rerun`; they run on the executor of [`executor`]: results are cached
 //! by their inputs and an interrupted study resumes where it stopped.
 
 mod cases;
@@ -113,6 +113,10 @@ struct RunOptions {
     /// Stop starting new cases after the first failed one (the next run resumes).
     #[arg(long)]
     fail_fast: bool,
+    /// Run every case again, ignoring finished results (after a change of the engine or
+    /// protocol code, which the cache keys do not see).
+    #[arg(long)]
+    rerun: bool,
 }
 
 impl RunOptions {
@@ -123,6 +127,7 @@ impl RunOptions {
         }
         s.threads_per_case = self.threads_per_case.max(1);
         s.fail_fast = self.fail_fast;
+        s.rerun = self.rerun;
         s
     }
 }

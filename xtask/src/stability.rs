@@ -50,8 +50,9 @@ pub const VERSION: u32 = 1;
 /// every flat-joint break then leaves a small positive residue (measured on the baseline: 1e-4
 /// of the work at 200 breaks, 3e-3 at 630, 1e-2 at 1200 by the post-peak stop, i.e. about 7 %
 /// of the released bond energy), so a cracked specimen ends at 1–4e-2. A real instability
-/// puts the error at the order of the work itself (0.9 at a time-step factor of 2). The
-/// tolerance sits between the two; the matrix prints every case's value.
+/// puts the error at the order of the work itself (0.83 at a time-step factor of 2, before the
+/// engine got its own energy watch above the stable limit, which now stops such a run with
+/// `Unstable`). The tolerance sits between the two; the matrix prints every case's value.
 pub const ENERGY_TOLERANCE: f64 = 5e-2;
 /// Largest relative deviation of a time-step case's peak from the baseline's.
 pub const REFERENCE_TOLERANCE: f64 = 0.1;

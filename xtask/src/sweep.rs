@@ -181,6 +181,15 @@ pub struct Row {
     pub run_time_s: f64,
 }
 
+/// The column header of quantity `q` in a sweep (the peak of a confined test is σ1, not a UCS).
+fn header(kind: SweepKind, q: &(&str, &str, usize)) -> String {
+    if kind == SweepKind::Confining && q.0 == "ucs" {
+        "peak sigma1 (MPa)".to_string()
+    } else {
+        q.1.to_string()
+    }
+}
+
 /// The quantities of a row: key, column header, decimals.
 pub const QUANTITIES: &[(&str, &str, usize)] = &[
     ("ucs", "UCS (MPa)", 2),
@@ -323,7 +332,7 @@ pub fn cases_table(rows: &[Row], kind: SweepKind) -> Table {
         .map(|r| r.classes.iter().map(|c| c.0.clone()).collect())
         .unwrap_or_default();
     let mut h: Vec<String> = vec![kind.x_label().into(), "seed".into()];
-    h.extend(QUANTITIES.iter().map(|q| q.1.to_string()));
+    h.extend(QUANTITIES.iter().map(|q| header(kind, q)));
     h.extend(minerals.iter().map(|m| format!("{m} (vol %)")));
     h.extend(classes.iter().map(|c| format!("{c} (% of contacts)")));
     h.push("run time (s)".into());
@@ -349,8 +358,8 @@ pub fn summary_table(rows: &[Row], kind: SweepKind) -> Table {
     let minerals = minerals_of(rows);
     let mut h: Vec<String> = vec![kind.x_label().into(), "seeds".into()];
     for q in QUANTITIES {
-        h.push(format!("{} mean", q.1));
-        h.push(format!("{} std", q.1));
+        h.push(format!("{} mean", header(kind, q)));
+        h.push(format!("{} std", header(kind, q)));
     }
     for m in &minerals {
         h.push(format!("{m} (vol %) mean"));
@@ -381,7 +390,7 @@ fn markdown_summary(rows: &[Row], kind: SweepKind, keys: &[&str]) -> String {
         QUANTITIES
             .iter()
             .find(|q| q.0 == *k)
-            .map(|q| q.1.to_string())
+            .map(|q| header(kind, q))
             .unwrap_or_else(|| k.to_string())
     }));
     let mut t = Table::new(&h);
