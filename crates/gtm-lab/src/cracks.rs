@@ -231,11 +231,12 @@ pub fn crack_count_at_steps(records: &[CrackRecord], steps: &[u64]) -> Vec<u64> 
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use gtm_core::Vec3;
 
-    fn rec(step: u64, law: BondLaw, mode: BreakMode, tag: u32) -> CrackRecord {
+    /// A crack record with only step, law, mode and tag set (shared with the report tests).
+    pub(crate) fn rec(step: u64, law: BondLaw, mode: BreakMode, tag: u32) -> CrackRecord {
         CrackRecord {
             time_s: step as f64 * 1e-7,
             step,

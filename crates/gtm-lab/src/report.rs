@@ -877,30 +877,10 @@ mod tests {
     use super::*;
     use crate::analysis::quasi_static;
     use crate::analysis::synthetic::{knee_curve, linear_curve, E, NU, SCD, SPK};
+    use crate::cracks::tests::rec;
     use crate::hoek_brown::HoekBrown;
     use gtm_core::contact::BreakMode;
-    use gtm_core::Vec3;
     use gtm_sim::BondLaw;
-
-    fn rec(step: u64, law: BondLaw, mode: BreakMode, tag: u32) -> CrackRecord {
-        CrackRecord {
-            time_s: step as f64 * 1e-7,
-            step,
-            law,
-            contact: 0,
-            particles: [0, 1],
-            position_m: Vec3::ZERO,
-            normal: Vec3::X,
-            radius_m: 1e-4,
-            mode,
-            element: 0,
-            tag,
-            sigma_pa: 0.0,
-            tau_pa: 0.0,
-            strength_pa: 0.0,
-            energy_j: 0.0,
-        }
-    }
 
     fn records() -> Vec<CrackRecord> {
         use BondLaw::*;
