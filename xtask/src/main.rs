@@ -8,6 +8,7 @@
 //! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`stability`]).
 //! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps ([`sweep`]).
 //! * `cargo xtask convergence`: error against run time ([`convergence`]).
+//! * `cargo xtask calibrate`: the two-stage calibration to the targets file ([`calibrate`]).
 //! * `cargo xtask report`: every study's Markdown summary gathered into `results/REPORT.md`.
 //!
 //! The studies share the options `--results DIR` (default `results/` in the workspace),
@@ -15,6 +16,7 @@
 //! (default 1), `--fail-fast` and `--rerun`; they run on the executor of [`executor`]: results are cached
 //! by their inputs and an interrupted study resumes where it stopped.
 
+mod calibrate;
 mod cases;
 mod convergence;
 mod executor;
@@ -90,6 +92,14 @@ enum Job {
         #[command(flatten)]
         run: RunOptions,
     },
+    /// Calibrate the micro-parameters to laboratory targets: stage 1 per mineral on the
+    /// single-mineral model, stage 2 (attenuation coefficients) on the textured specimen.
+    Calibrate {
+        #[command(flatten)]
+        calibrate: calibrate::CalibrateOptions,
+        #[command(flatten)]
+        run: RunOptions,
+    },
     /// Gather every study's Markdown summary into `<results>/REPORT.md`.
     Report {
         /// Results directory.
@@ -132,7 +142,7 @@ impl RunOptions {
     }
 }
 
-fn workspace_root() -> PathBuf {
+pub(crate) fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("xtask lives in the workspace")
@@ -209,6 +219,34 @@ fn main() -> Result<()> {
                 );
             }
             println!("written: {}", study.dir().join("convergence.md").display());
+            Ok(())
+        }
+        Job::Calibrate { calibrate: o, run } => {
+            let study = run.study(&format!("calibrate-{}", o.size.name()), calibrate::VERSION);
+            let (_, evals) = calibrate::run(&study, &o, &root)?;
+            let last: Vec<&calibrate::Evaluation> = {
+                let mut v: Vec<&calibrate::Evaluation> = Vec::new();
+                for e in evals.iter().rev() {
+                    if !v.iter().any(|x| x.problem == e.problem) {
+                        v.push(e);
+                    }
+                }
+                v.reverse();
+                v
+            };
+            for e in last {
+                println!(
+                    "{:<5} {} after {} evaluation(s)",
+                    e.problem,
+                    if e.inside {
+                        "every target inside"
+                    } else {
+                        "NOT every target inside"
+                    },
+                    e.iteration
+                );
+            }
+            println!("written: {}", study.dir().join("calibration.md").display());
             Ok(())
         }
         Job::Report { results } => {

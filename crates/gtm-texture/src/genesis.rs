@@ -666,6 +666,20 @@ fn insert(vessel: &Vessel, radius: &[Real], rng: &mut gtm_core::rng::GtmRng) -> 
     Ok(pos)
 }
 
+/// Friction of the last genesis stages: the volume-weighted mean of the minerals' contact
+/// friction, `μ = Σ C_m μ_m / Σ C_m`.
+pub fn packing_friction(rock: &Rock) -> Real {
+    rock.minerals
+        .iter()
+        .map(|m| m.volume_fraction * m.micro.friction)
+        .sum::<Real>()
+        / rock
+            .minerals
+            .iter()
+            .map(|m| m.volume_fraction)
+            .sum::<Real>()
+}
+
 /// Pack a specimen (module docs). `progress(stage, fraction)` is called now and then.
 ///
 /// # Errors
@@ -811,16 +825,7 @@ pub fn pack(
     dbg_line(&sim, &format!("real servo conv {}", e1.converged), target);
     // The friction (P&C step 4 "set the friction"; the walls stay frictionless) stops the creep
     // and the packing settles.
-    let friction: Real = rock
-        .minerals
-        .iter()
-        .map(|m| m.volume_fraction * m.micro.friction)
-        .sum::<Real>()
-        / rock
-            .minerals
-            .iter()
-            .map(|m| m.volume_fraction)
-            .sum::<Real>();
+    let friction = packing_friction(rock);
     set_material(&mut sim, e_real, friction);
     progress("equilibrium", 0.85);
     let tol = Tolerance {

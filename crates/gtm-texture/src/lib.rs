@@ -108,10 +108,19 @@ pub fn cache_key(rock: &Rock, spec: &SpecimenSpec) -> u64 {
     fnv1a64(s.as_bytes())
 }
 
-/// Cache key of the packing alone ([`pack`] inputs): FNV-1a over the RON serialisation of
-/// `(ALGORITHM_VERSION, rock.packing, vessel, seed)`.
+/// Cache key of the packing alone (what [`pack`] reads: the packing, the minerals' mean
+/// friction, the vessel and the seed): FNV-1a over the RON serialisation of
+/// `(ALGORITHM_VERSION, rock.packing, packing_friction(rock), vessel, seed)`. Micro-parameters
+/// other than the friction do not enter, so calibration packs once.
 pub fn pack_cache_key(rock: &Rock, vessel: &Vessel, seed: u64) -> u64 {
-    let s = ron::to_string(&(ALGORITHM_VERSION, &rock.packing, vessel, seed)).unwrap_or_default();
+    let s = ron::to_string(&(
+        ALGORITHM_VERSION,
+        &rock.packing,
+        genesis::packing_friction(rock),
+        vessel,
+        seed,
+    ))
+    .unwrap_or_default();
     fnv1a64(s.as_bytes())
 }
 
@@ -220,6 +229,59 @@ pub fn apply_texture(
         weights.iter_mut().for_each(|w| *w /= ws);
     }
     let (_, seeds, grain, rounds) = best.expect("at least one try");
+    finish_texture(rock, packed, seeds, &grain, rounds, t0, progress)
+}
+
+/// The single-mineral model of stage-1 calibration (grain-texture.md): the packing `packed`
+/// made of mineral `m` of `rock` alone, one grain spanning the specimen, so that every contact
+/// is a flat joint with the mineral's `E_b`, `k_b`, μ_c, `σ_t,b`, `C_b`, `φ_b` (`N_r = 1`,
+/// `N_α = 3`), exactly as inside a grain of the textured specimen. The rock of the returned
+/// specimen's statistics and classes is [`Rock::single_mineral`]`(m)`.
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `mineral` when `m` is out of range, or the rock's errors.
+pub fn single_mineral_specimen(
+    rock: &Rock,
+    packed: &PackedSpecimen,
+    m: usize,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Specimen> {
+    let t0 = std::time::Instant::now();
+    let one = rock.single_mineral(m)?;
+    one.validate()?;
+    let (lo, hi) = packed.particles.pos.iter().fold(
+        (
+            gtm_core::Vec3::splat(Real::INFINITY),
+            gtm_core::Vec3::splat(Real::NEG_INFINITY),
+        ),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let half = 0.5 * (hi - lo).length() + one.packing.radius_max();
+    let seed = texture::Seed {
+        centre: 0.5 * (lo + hi),
+        radius: half,
+        mineral: 0,
+        axis: gtm_core::Vec3::X,
+        a: half,
+        b: half,
+    };
+    let grain = vec![0u32; packed.particles.len()];
+    finish_texture(&one, packed, vec![seed], &grain, 0, t0, progress)
+}
+
+/// Steps 2–4 of [`apply_texture`] for a given grain assignment: materials, bonds, statistics.
+fn finish_texture(
+    rock: &Rock,
+    packed: &PackedSpecimen,
+    seeds: Vec<texture::Seed>,
+    grain: &[u32],
+    rounds: usize,
+    t0: std::time::Instant,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Specimen> {
+    let s = rock.minerals.len();
+    let p0 = &packed.particles;
+    let n = p0.len();
     debug_assert!(grain.iter().all(|&g| g != NO_GRAIN));
     // Particles with mineral densities and materials.
     let mut ps = ParticleStore::new();

@@ -459,6 +459,94 @@ impl Rock {
     pub fn shape_of(&self, m: usize) -> GrainShape {
         self.minerals[m].grain_shape.unwrap_or(self.grain_shape)
     }
+
+    /// The file form of this rock (SI → mm, GPa, MPa, degrees, %), the inverse of
+    /// [`Rock::from_file`]: `Rock::from_file(&r.to_file())` gives `r` back up to rounding.
+    pub fn to_file(&self) -> RockFile {
+        let shape = |g: &GrainShape| GrainShapeFile {
+            aspect_ratio: g.aspect_ratio,
+            dip_direction_deg: g.dip_direction.to_degrees(),
+            dip_angle_deg: g.dip_angle.to_degrees(),
+        };
+        RockFile {
+            name: self.name.clone(),
+            minerals: self
+                .minerals
+                .iter()
+                .map(|m| MineralFile {
+                    name: m.name.clone(),
+                    abbreviation: m.abbreviation.clone(),
+                    volume_fraction_percent: m.volume_fraction * 100.0,
+                    seed_diameter_min_mm: m.seed_diameter_min / MM,
+                    seed_diameter_max_mm: m.seed_diameter_max / MM,
+                    density_kg_m3: m.density,
+                    effective_modulus_gpa: m.micro.contact_modulus / GPA,
+                    stiffness_ratio: m.micro.contact_kratio,
+                    friction: m.micro.friction,
+                    bond_modulus_gpa: m.micro.bond_modulus / GPA,
+                    bond_stiffness_ratio: m.micro.bond_kratio,
+                    tensile_strength_mpa: m.micro.tensile_strength / MPA,
+                    cohesion_mpa: m.micro.cohesion / MPA,
+                    friction_angle_deg: m.micro.friction_angle.to_degrees(),
+                    grain_shape: m.grain_shape.as_ref().map(shape),
+                })
+                .collect(),
+            grain_shape: shape(&self.grain_shape),
+            packing: PackingFile {
+                radius_min_mm: self.packing.radius_min / MM,
+                radius_ratio: self.packing.radius_ratio,
+                effective_modulus_gpa: self.packing.effective_modulus / GPA,
+                stiffness_ratio: self.packing.stiffness_ratio,
+                isotropic_stress_mpa: self.packing.isotropic_stress / MPA,
+                particles: self.packing.particles,
+            },
+            attenuation: self.attenuation,
+        }
+    }
+
+    /// This rock as a RON rock file (pretty-printed, units in the field names), readable by
+    /// [`Rock::from_ron_str`]. `header` lines are written first as `//` comments.
+    pub fn to_ron_string(&self, header: &[String]) -> String {
+        let cfg = ron::ser::PrettyConfig::new()
+            .depth_limit(4)
+            .struct_names(true);
+        let body = ron::ser::to_string_pretty(&self.to_file(), cfg)
+            .expect("a rock file always serialises");
+        let mut out = String::new();
+        for h in header {
+            out.push_str("// ");
+            out.push_str(h);
+            out.push('\n');
+        }
+        out.push_str(&body);
+        out.push('\n');
+        out
+    }
+
+    /// The rock made of mineral `m` alone (volume fraction 100 %, the same packing and
+    /// attenuation): the single-mineral model of stage-1 calibration.
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming `mineral` when `m` is out of range.
+    pub fn single_mineral(&self, m: usize) -> Result<Rock> {
+        let Some(min) = self.minerals.get(m) else {
+            return Err(GtmError::invalid(
+                "mineral",
+                m,
+                format!(
+                    "the rock has {} minerals (0-based index)",
+                    self.minerals.len()
+                ),
+            ));
+        };
+        let mut min = min.clone();
+        min.volume_fraction = 1.0;
+        Ok(Rock {
+            name: format!("{} ({} only)", self.name, min.name),
+            minerals: vec![min],
+            ..self.clone()
+        })
+    }
 }
 
 fn check_angle(field: &str, rad: Real) -> Result<()> {

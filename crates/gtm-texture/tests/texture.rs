@@ -1,7 +1,10 @@
 //! Texture tests on small specimens (seconds each). The 25 x 50 mm paper specimen is in
 //! `examples/specimen_stats.rs` and the `#[ignore]`d test below.
 use gtm_texture::rock::LAC_DU_BONNET_RON;
-use gtm_texture::{apply_texture, cache_key, pack, PackedSpecimen, Rock, SpecimenSpec, Vessel};
+use gtm_texture::{
+    apply_texture, cache_key, pack, single_mineral_specimen, PackedSpecimen, Rock, SpecimenSpec,
+    Vessel,
+};
 use std::sync::OnceLock;
 
 fn rock() -> Rock {
@@ -62,6 +65,70 @@ fn small_specimen_texture_is_complete() {
     assert!(s.inter_grain_percent > 0.0 && s.inter_grain_percent < 100.0);
     let frac: f64 = s.minerals.iter().map(|m| m.achieved_percent).sum();
     assert!((frac - 100.0).abs() < 1e-9);
+}
+
+#[test]
+fn single_mineral_model_bonds_every_touching_pair_with_the_minerals_flat_joint() {
+    let p = packed();
+    let rock = rock();
+    let textured = texture(7);
+    let bonded = textured.sim.flat_joints().len() + textured.sim.parallel_bonds().len();
+    for m in 0..rock.minerals.len() {
+        let sp = single_mineral_specimen(&rock, p, m, &mut |_, _| {}).unwrap();
+        let fj = sp.sim.flat_joints();
+        // The same touching pairs as the textured specimen, every one a flat joint.
+        assert_eq!(fj.len(), bonded);
+        assert!(sp.sim.parallel_bonds().is_empty());
+        let micro = &rock.minerals[m].micro;
+        let ps = &sp.sim.particles;
+        for (c, pr) in fj.pairs.iter().enumerate() {
+            assert_eq!(fj.tag[c], 0);
+            let (i, j) = (pr[0] as usize, pr[1] as usize);
+            // kn = E_b / (R_i + R_j), per unit area.
+            let kn = micro.bond_modulus / (ps.radius[i] + ps.radius[j]);
+            assert!(
+                (fj.params[c].kn - kn).abs() <= 1e-9 * kn,
+                "{} {}",
+                fj.params[c].kn,
+                kn
+            );
+            assert_eq!(fj.params[c].strength.tensile, micro.tensile_strength);
+        }
+        assert!(ps.mineral.iter().all(|&x| x == 0) && ps.grain.iter().all(|&g| g == 0));
+        for i in 0..ps.len() {
+            let mass =
+                rock.minerals[m].density * 4.0 / 3.0 * std::f64::consts::PI * ps.radius[i].powi(3);
+            assert!((ps.mass[i] - mass).abs() <= 1e-12 * mass);
+        }
+        assert_eq!(sp.stats.minerals.len(), 1);
+        assert!((sp.stats.minerals[0].achieved_percent - 100.0).abs() < 1e-9);
+        assert_eq!(sp.stats.inter_grain_percent, 0.0);
+        assert_eq!(sp.stats.seeds, 1);
+    }
+    let e = single_mineral_specimen(&rock, p, 4, &mut |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("mineral") && e.contains('4'), "{e}");
+}
+
+#[test]
+fn a_rock_written_back_to_ron_reads_the_same() {
+    let r = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
+    let text = r.to_ron_string(&["calibrated by a test".to_string()]);
+    assert!(text.starts_with("// calibrated by a test\n"));
+    assert!(text.contains("tensile_strength_mpa"), "{text}");
+    let back = Rock::from_ron_str(&text, "written.ron").unwrap();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300);
+    assert_eq!(back.minerals.len(), r.minerals.len());
+    for (a, b) in back.minerals.iter().zip(&r.minerals) {
+        assert!(close(a.micro.bond_modulus, b.micro.bond_modulus));
+        assert!(close(a.micro.cohesion, b.micro.cohesion));
+        assert!(close(a.micro.friction_angle, b.micro.friction_angle));
+        assert!(close(a.volume_fraction, b.volume_fraction));
+        assert!(close(a.seed_diameter_max, b.seed_diameter_max));
+    }
+    assert!(close(back.packing.radius_min, r.packing.radius_min));
+    assert_eq!(back.attenuation, r.attenuation);
 }
 
 #[test]
