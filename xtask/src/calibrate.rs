@@ -1098,20 +1098,24 @@ fn write_outputs(
             .collect::<Vec<_>>()
             .join("; ")
     };
+    // Wall-clock time of every test of the path, whether run now or reused from the cache.
+    let test_time_s: f64 = all.iter().map(|e| e.measured.run_time_s).sum();
+    let targets_shown = crate::workspace_relative(&o.targets_path);
     let header = vec![
         format!(
             "Calibrated by `cargo xtask calibrate --size {} --seed {}` from {} with {}.",
             o.size.name(),
             o.seed,
             targets.rock_file,
-            o.targets_path.display()
+            targets_shown
         ),
         format!(
-            "Stage 1 (minerals): {}. Stage 2 (rock): {}. {} evaluations of 3 tests, {:.0} s.",
+            "Stage 1 (minerals): {}. Stage 2 (rock): {}. {} evaluations of 3 tests, {:.0} s of \
+             test time.",
             status(1),
             status(2),
             all.len(),
-            total_s
+            test_time_s
         ),
         format!(
             "The calibration ran on the {} model ({:.0} x {:.0} mm cylinder, R_min {:.3} mm); the \
@@ -1140,16 +1144,19 @@ fn write_outputs(
     md.push_str("# Calibration\n\n");
     md.push_str(&format!(
         "`cargo xtask calibrate --size {} --seed {}`: targets {}, start {}; {} evaluations \
-         (3 tests each: uniaxial, direct tension, triaxial at {} MPa), {:.0} s in all on this \
-         machine ({} case(s) at a time).\n\n",
+         (3 tests each: uniaxial, direct tension, triaxial at {} MPa). The tests took {:.0} s \
+         (wall clock of each, summed; cases run {} at a time, so about {:.0} s of waiting); \
+         this invocation took {:.0} s (tests reused from `runs/` cost nothing).\n\n",
         o.size.name(),
         o.seed,
-        o.targets_path.display(),
+        targets_shown,
         targets.rock_file,
         all.len(),
         targets.hoek_brown_confining_mpa,
+        test_time_s,
+        study.jobs,
+        test_time_s / study.jobs.max(1) as f64,
         total_s,
-        study.jobs
     ));
     md.push_str(&format!(
         "- Stage 1: {}\n- Stage 2: {}\n\n",

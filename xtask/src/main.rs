@@ -142,6 +142,14 @@ impl RunOptions {
     }
 }
 
+/// `p` relative to the workspace root when it lies inside it, else as given.
+pub(crate) fn workspace_relative(p: &Path) -> String {
+    let root = workspace_root();
+    p.strip_prefix(&root)
+        .map(|r| r.display().to_string())
+        .unwrap_or_else(|_| p.display().to_string())
+}
+
 pub(crate) fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
