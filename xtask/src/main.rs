@@ -77,6 +77,10 @@ enum Job {
         /// Confining stresses of the `confining` sweep, MPa (the uniaxial test is added).
         #[arg(long, value_delimiter = ',', default_values_t = vec![5.0, 10.0, 20.0, 40.0])]
         confining_mpa: Vec<f64>,
+        /// Rock file to sweep (default: the shipped Lac du Bonnet file; for example the output of
+        /// `cargo xtask calibrate`). The results go to `sweep-<kind>[-<size>]-<file stem>`.
+        #[arg(long)]
+        rock: Option<PathBuf>,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -267,15 +271,22 @@ fn main() -> Result<()> {
             seeds,
             size,
             confining_mpa,
+            rock,
             run,
         } => {
-            let o = sweep::SweepOptions {
-                kind,
-                seeds,
-                size,
-                confining_mpa,
-            };
-            let study = run.study(&sweep::study_name(kind, size), sweep::VERSION);
+            let mut o = sweep::SweepOptions::new(kind, seeds, size, confining_mpa);
+            if let Some(path) = rock {
+                let shown = workspace_relative(&path);
+                let text = std::fs::read_to_string(&path)
+                    .with_context(|| format!("reading the rock file {}", path.display()))?;
+                o.rock = gtm_texture::Rock::from_ron_str(&text, &shown)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                o.rock_file = Some(shown);
+            }
+            let study = run.study(
+                &sweep::study_name(kind, size, o.rock_file.as_deref()),
+                sweep::VERSION,
+            );
             let (rows, failed) = sweep::run(&study, &o)?;
             println!(
                 "{} case(s) finished, {} failed; written: {}",

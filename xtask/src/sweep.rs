@@ -28,6 +28,7 @@ use anyhow::{anyhow, Result};
 use gtm_io::lab::Protocol;
 use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_lab::{EnvelopePoint, EnvelopeReport, TriaxialSettings};
+use gtm_texture::Rock;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -85,6 +86,24 @@ pub struct SweepOptions {
     pub size: Size,
     /// Confining stresses of the `confining` sweep \[MPa\] (0 = the uniaxial test).
     pub confining_mpa: Vec<f64>,
+    /// The rock (SI; the shipped Lac du Bonnet file unless `--rock` names another).
+    pub rock: Rock,
+    /// The rock file given with `--rock` (`None`: the shipped one).
+    pub rock_file: Option<String>,
+}
+
+impl SweepOptions {
+    /// A sweep of the shipped Lac du Bonnet rock.
+    pub fn new(kind: SweepKind, seeds: u64, size: Size, confining_mpa: Vec<f64>) -> Self {
+        SweepOptions {
+            kind,
+            seeds,
+            size,
+            confining_mpa,
+            rock: lac_du_bonnet(),
+            rock_file: None,
+        }
+    }
 }
 
 /// One case of a sweep: the parameter value, the seed, the lab case.
@@ -104,12 +123,22 @@ impl StudyCase for SweepCase {
     }
 }
 
-/// The study name: `sweep-<kind>`, with `-<size>` unless the size is `small`.
-pub fn study_name(kind: SweepKind, size: Size) -> String {
-    match size {
+/// The study name: `sweep-<kind>`, with `-<size>` unless the size is `small`, and
+/// `-<rock file stem>` when a rock file other than the shipped one is swept.
+pub fn study_name(kind: SweepKind, size: Size, rock_file: Option<&str>) -> String {
+    let mut n = match size {
         Size::Small => format!("sweep-{}", kind.name()),
         s => format!("sweep-{}-{}", kind.name(), s.name()),
+    };
+    if let Some(f) = rock_file {
+        let stem = std::path::Path::new(f)
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("rock");
+        n.push('-');
+        n.push_str(stem);
     }
+    n
 }
 
 /// The parameter values of a sweep.
@@ -127,7 +156,7 @@ pub fn values(o: &SweepOptions) -> Vec<f64> {
 
 /// The cases of a sweep (value-major, then seed).
 pub fn cases(o: &SweepOptions) -> Vec<SweepCase> {
-    let rock = lac_du_bonnet();
+    let rock = &o.rock;
     let p = Protocols::study(o.size);
     let mut v = Vec::new();
     for x in values(o) {
@@ -154,7 +183,7 @@ pub fn cases(o: &SweepOptions) -> Vec<SweepCase> {
                 lab: LabCase {
                     label: format!("{} {}, seed {seed}", o.kind.short(), x),
                     algorithm_version: gtm_texture::ALGORITHM_VERSION,
-                    specimen: SpecimenInputs::new(&rock, o.size, ar, dip, seed),
+                    specimen: SpecimenInputs::new(rock, o.size, ar, dip, seed),
                     sim: SimOverrides::default(),
                     tests,
                 },
@@ -854,16 +883,21 @@ fn write_outputs(
     };
     let (d, h) = o.size.dimensions_m();
     let mut md = format!(
-        "# Sweep: {}\n\n`cargo xtask sweep {} --seeds {} --size {}`: {:.0} x {:.0} mm Lac du Bonnet \
-         cylinders, {} case(s) finished, {} failed. Values are mean ± sample standard deviation over \
+        "# Sweep: {}\n\n`cargo xtask sweep {} --seeds {} --size {}{}`: {:.0} x {:.0} mm cylinders of \
+         {}, {} case(s) finished, {} failed. Values are mean ± sample standard deviation over \
          the seeds; sigma_ci is the report's headline method (secant stiffness, Zhao Eq. 9); crack \
          counts are of the compression test.\n\n",
         kind.name(),
         kind.name(),
         o.seeds,
         o.size.name(),
+        o.rock_file
+            .as_ref()
+            .map(|f| format!(" --rock {f}"))
+            .unwrap_or_default(),
         d * 1e3,
         h * 1e3,
+        o.rock.name,
         rows.len(),
         failed.len()
     );
@@ -960,12 +994,7 @@ mod tests {
 
     #[test]
     fn case_lists_follow_the_issue() {
-        let o = SweepOptions {
-            kind: SweepKind::AspectRatio,
-            seeds: 2,
-            size: Size::Small,
-            confining_mpa: vec![],
-        };
+        let o = SweepOptions::new(SweepKind::AspectRatio, 2, Size::Small, vec![]);
         let c = cases(&o);
         assert_eq!(c.len(), 6);
         assert_eq!(c[0].lab.specimen.spec.aspect_ratio, Some(1.0));
@@ -990,13 +1019,23 @@ mod tests {
             _ => panic!("triaxial expected"),
         }
         assert_eq!(
-            study_name(SweepKind::DipAngle, Size::Small),
+            study_name(SweepKind::DipAngle, Size::Small, None),
             "sweep-dip-angle"
         );
         assert_eq!(
-            study_name(SweepKind::DipAngle, Size::Tiny),
+            study_name(SweepKind::DipAngle, Size::Tiny, None),
             "sweep-dip-angle-tiny"
         );
+        assert_eq!(
+            study_name(
+                SweepKind::AspectRatio,
+                Size::Small,
+                Some("x/ldb_calibrated.ron")
+            ),
+            "sweep-aspect-ratio-ldb_calibrated"
+        );
+        // The shipped rock's cases keep their keys: the rock in them is the shipped one.
+        assert_eq!(c[0].lab.specimen.rock, Size::Small.rock(lac_du_bonnet()));
     }
 
     #[test]
