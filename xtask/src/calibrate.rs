@@ -580,6 +580,55 @@ pub struct Measured {
 }
 
 impl Measured {
+    /// The results of one specimen's uniaxial (`u`), tension (`ts`) and triaxial (`tri`)
+    /// reports; `run_time_s` is their summed wall time.
+    pub fn of(
+        u: &gtm_lab::TestReport,
+        ts: &gtm_lab::TestReport,
+        tri: &gtm_lab::TestReport,
+        sigma3_mpa: f64,
+        run_time_s: f64,
+    ) -> Self {
+        let ucs = Some(u.peak_stress_mpa).filter(|v| v.is_finite() && *v > 0.0);
+        let s1 = Some(tri.peak_stress_mpa).filter(|v| v.is_finite() && *v > 0.0);
+        Measured {
+            e_gpa: u.young_modulus_gauge_gpa.or(u.young_modulus_gpa),
+            nu: u.poisson_ratio_gauge.or(u.poisson_ratio),
+            ts_mpa: ts.tensile_strength_mpa,
+            ucs_mpa: ucs,
+            sigma1_mpa: s1,
+            m: match (ucs, s1) {
+                (Some(c), Some(s)) => Some(hoek_brown_m(c, sigma3_mpa, s)),
+                _ => None,
+            },
+            run_time_s,
+        }
+    }
+
+    /// The mean over specimens: E, ν, TS, UCS and σ1 averaged (`None` if any specimen lacks
+    /// the value), m from the mean UCS and σ1, run times summed.
+    pub fn mean(all: &[Measured], sigma3_mpa: f64) -> Self {
+        let avg = |f: fn(&Measured) -> Option<f64>| -> Option<f64> {
+            let v: Option<Vec<f64>> = all.iter().map(f).collect();
+            v.filter(|v| !v.is_empty())
+                .map(|v| v.iter().sum::<f64>() / v.len() as f64)
+        };
+        let ucs = avg(|m| m.ucs_mpa);
+        let s1 = avg(|m| m.sigma1_mpa);
+        Measured {
+            e_gpa: avg(|m| m.e_gpa),
+            nu: avg(|m| m.nu),
+            ts_mpa: avg(|m| m.ts_mpa),
+            ucs_mpa: ucs,
+            sigma1_mpa: s1,
+            m: match (ucs, s1) {
+                (Some(c), Some(s)) => Some(hoek_brown_m(c, sigma3_mpa, s)),
+                _ => None,
+            },
+            run_time_s: all.iter().map(|m| m.run_time_s).sum(),
+        }
+    }
+
     /// The value of a quantity.
     pub fn get(&self, q: Quantity) -> Option<f64> {
         match q {
@@ -632,9 +681,13 @@ pub struct CalibrateOptions {
     /// Specimen size of the calibration models (small: the paper's 10 x 20 mm model).
     #[arg(long, value_enum, default_value_t = Size::Small)]
     pub size: Size,
-    /// Seed of the specimen.
+    /// Seed of the (first) specimen.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Specimens per evaluation (seeds `seed`, `seed + 1`, …): each result is the mean over
+    /// them, so that the calibration fits the rock rather than one packing.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub seeds: u64,
     /// Evaluations (3 tests each) per mineral and for the rock, at most.
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_evaluations: u64,
@@ -690,8 +743,8 @@ impl Problem {
 struct Bench<'a> {
     study: &'a Study,
     max_evaluations: u64,
-    spec: SpecimenSpec,
-    packed: &'a PackedSpecimen,
+    /// The specimens of an evaluation, first seed first.
+    specimens: &'a [(SpecimenSpec, PackedSpecimen)],
     tests: [Protocol; 3],
     sigma3_mpa: f64,
 }
@@ -729,26 +782,28 @@ pub fn run(study: &Study, o: &CalibrateOptions, root: &Path) -> Result<(Rock, Ve
     let rock0 = o
         .size
         .rock(Rock::from_ron_str(&rock_text, &targets.rock_file).map_err(|e| anyhow!("{e}"))?);
-    let spec = SpecimenSpec::new(o.size.vessel(), o.seed);
-    eprintln!(
-        "[calibrate] packing the {} specimen ({:.0} x {:.0} mm, seed {})",
-        o.size.name(),
-        o.size.dimensions_m().0 * 1e3,
-        o.size.dimensions_m().1 * 1e3,
-        o.seed
-    );
-    let packed =
-        pack(&rock0, &spec.vessel, spec.seed, &mut |_, _| {}).map_err(|e| anyhow!("{e}"))?;
-    eprintln!(
-        "[calibrate] {} particles; sigma3 of the m test {} MPa",
-        packed.particles.len(),
-        targets.hoek_brown_confining_mpa
-    );
+    let mut specimens = Vec::new();
+    for seed in o.seed..o.seed + o.seeds {
+        let spec = SpecimenSpec::new(o.size.vessel(), seed);
+        eprintln!(
+            "[calibrate] packing the {} specimen ({:.0} x {:.0} mm, seed {seed})",
+            o.size.name(),
+            o.size.dimensions_m().0 * 1e3,
+            o.size.dimensions_m().1 * 1e3,
+        );
+        let packed =
+            pack(&rock0, &spec.vessel, spec.seed, &mut |_, _| {}).map_err(|e| anyhow!("{e}"))?;
+        eprintln!(
+            "[calibrate] {} particles; sigma3 of the m test {} MPa",
+            packed.particles.len(),
+            targets.hoek_brown_confining_mpa
+        );
+        specimens.push((spec, packed));
+    }
     let bench = Bench {
         study,
         max_evaluations: o.max_evaluations,
-        spec,
-        packed: &packed,
+        specimens: &specimens,
         tests: protocols(o.size, targets.hoek_brown_confining_mpa),
         sigma3_mpa: targets.hoek_brown_confining_mpa,
     };
@@ -838,54 +893,65 @@ fn solve_problems(b: &Bench, base: &Rock, problems: &mut [Problem]) -> Result<()
         for &k in &active {
             let p = &problems[k];
             let rock = rock_of(p, base, &p.solver.x);
-            for t in &b.tests {
-                cases.push(CalibrationCase {
-                    label: format!("stage {} {} #{it} {}", p.stage, p.name, t.name()),
-                    algorithm_version: gtm_texture::ALGORITHM_VERSION,
-                    rock: rock.clone(),
-                    mineral: if p.stage == 1 { p.mineral } else { None },
-                    spec: b.spec,
-                    sim: SimOverrides::default(),
-                    test: *t,
-                });
+            for (si, (spec, _)) in b.specimens.iter().enumerate() {
+                // The first seed's label (part of the key) is the one of a one-seed run, so
+                // that a run with more seeds reuses it.
+                let seed = if si == 0 {
+                    String::new()
+                } else {
+                    format!(" seed {}", spec.seed)
+                };
+                for t in &b.tests {
+                    cases.push(CalibrationCase {
+                        label: format!("stage {} {} #{it} {}{seed}", p.stage, p.name, t.name()),
+                        algorithm_version: gtm_texture::ALGORITHM_VERSION,
+                        rock: rock.clone(),
+                        mineral: if p.stage == 1 { p.mineral } else { None },
+                        spec: *spec,
+                        sim: SimOverrides::default(),
+                        test: *t,
+                    });
+                }
             }
         }
-        let runs = b.study.run(&cases, |c| run_case(c, b.packed))?;
+        let packed_of = |c: &CalibrationCase| {
+            b.specimens
+                .iter()
+                .find(|(sp, _)| sp.seed == c.spec.seed)
+                .map(|x| &x.1)
+                .ok_or_else(|| anyhow!("no packing for seed {}", c.spec.seed))
+        };
+        let runs = b.study.run(&cases, |c| run_case(c, packed_of(c)?))?;
         let (_, failed) = partition(&runs);
         if let Some((l, e)) = failed.first() {
             bail!("{l} failed: {e}");
         }
+        let per_problem = 3 * b.specimens.len();
         for (j, &k) in active.iter().enumerate() {
-            let outs: Vec<(&CaseOutput, f64)> = (0..3)
-                .map(|t| {
-                    let r = runs[3 * j + t]
-                        .as_ref()
-                        .ok_or_else(|| anyhow!("case skipped"))?;
-                    let out = r
-                        .file
-                        .outcome
-                        .finished()
-                        .ok_or_else(|| anyhow!("{} did not finish", r.file.label))?;
-                    Ok((out, r.file.run_time_s))
-                })
-                .collect::<Result<_>>()?;
-            let u = &outs[0].0.outcome.report;
-            let ts = &outs[1].0.outcome.report;
-            let tri = &outs[2].0.outcome.report;
-            let ucs = Some(u.peak_stress_mpa).filter(|v| v.is_finite() && *v > 0.0);
-            let s1 = Some(tri.peak_stress_mpa).filter(|v| v.is_finite() && *v > 0.0);
-            let meas = Measured {
-                e_gpa: u.young_modulus_gauge_gpa.or(u.young_modulus_gpa),
-                nu: u.poisson_ratio_gauge.or(u.poisson_ratio),
-                ts_mpa: ts.tensile_strength_mpa,
-                ucs_mpa: ucs,
-                sigma1_mpa: s1,
-                m: match (ucs, s1) {
-                    (Some(c), Some(s)) => Some(hoek_brown_m(c, sigma3, s)),
-                    _ => None,
-                },
-                run_time_s: outs.iter().map(|x| x.1).sum(),
-            };
+            let mut per_seed = Vec::new();
+            for si in 0..b.specimens.len() {
+                let outs: Vec<(&CaseOutput, f64)> = (0..3)
+                    .map(|t| {
+                        let r = runs[per_problem * j + 3 * si + t]
+                            .as_ref()
+                            .ok_or_else(|| anyhow!("case skipped"))?;
+                        let out = r
+                            .file
+                            .outcome
+                            .finished()
+                            .ok_or_else(|| anyhow!("{} did not finish", r.file.label))?;
+                        Ok((out, r.file.run_time_s))
+                    })
+                    .collect::<Result<_>>()?;
+                per_seed.push(Measured::of(
+                    &outs[0].0.outcome.report,
+                    &outs[1].0.outcome.report,
+                    &outs[2].0.outcome.report,
+                    sigma3,
+                    outs.iter().map(|x| x.1).sum(),
+                ));
+            }
+            let meas = Measured::mean(&per_seed, sigma3);
             let p = &mut problems[k];
             let errors: Vec<(String, Range, Option<f64>, Option<f64>)> = p
                 .quantities
@@ -1101,11 +1167,20 @@ fn write_outputs(
     // Wall-clock time of every test of the path, whether run now or reused from the cache.
     let test_time_s: f64 = all.iter().map(|e| e.measured.run_time_s).sum();
     let targets_shown = crate::workspace_relative(&o.targets_path);
+    let seeds_arg = if o.seeds > 1 {
+        format!(
+            " --seeds {} (each result the mean of {} specimens)",
+            o.seeds, o.seeds
+        )
+    } else {
+        String::new()
+    };
     let header = vec![
         format!(
-            "Calibrated by `cargo xtask calibrate --size {} --seed {}` from {} with {}.",
+            "Calibrated by `cargo xtask calibrate --size {} --seed {}{}` from {} with {}.",
             o.size.name(),
             o.seed,
+            seeds_arg,
             targets.rock_file,
             targets_shown
         ),
@@ -1143,12 +1218,13 @@ fn write_outputs(
     let mut md = String::new();
     md.push_str("# Calibration\n\n");
     md.push_str(&format!(
-        "`cargo xtask calibrate --size {} --seed {}`: targets {}, start {}; {} evaluations \
-         (3 tests each: uniaxial, direct tension, triaxial at {} MPa). The tests took {:.0} s \
+        "`cargo xtask calibrate --size {} --seed {}{}`: targets {}, start {}; {} evaluations \
+         (3 tests per specimen each: uniaxial, direct tension, triaxial at {} MPa). The tests took {:.0} s \
          (wall clock of each, summed; cases run {} at a time, so about {:.0} s of waiting); \
          this invocation took {:.0} s (tests reused from `runs/` cost nothing).\n\n",
         o.size.name(),
         o.seed,
+        seeds_arg,
         targets_shown,
         targets.rock_file,
         all.len(),
@@ -1392,6 +1468,30 @@ mod tests {
         let ts = out.outcome.report.tensile_strength_mpa.unwrap();
         assert!(ts > 2.0 && ts < 58.0, "{ts}");
         assert!(out.outcome.report.cracks.total > 0);
+    }
+
+    #[test]
+    fn the_mean_over_specimens_averages_the_peaks_before_m() {
+        let one = |e: f64, ucs: f64, s1: f64| Measured {
+            e_gpa: Some(e),
+            nu: Some(0.25),
+            ts_mpa: Some(10.0),
+            ucs_mpa: Some(ucs),
+            sigma1_mpa: Some(s1),
+            m: Some(hoek_brown_m(ucs, 20.0, s1)),
+            run_time_s: 5.0,
+        };
+        let m = Measured::mean(&[one(70.0, 200.0, 400.0), one(72.0, 220.0, 420.0)], 20.0);
+        assert_eq!(m.e_gpa, Some(71.0));
+        assert_eq!(m.ucs_mpa, Some(210.0));
+        assert_eq!(m.m, Some(hoek_brown_m(210.0, 20.0, 410.0)));
+        assert_eq!(m.run_time_s, 10.0);
+        let mut gap = one(70.0, 200.0, 400.0);
+        gap.ts_mpa = None;
+        assert_eq!(
+            Measured::mean(&[gap, one(70.0, 200.0, 400.0)], 20.0).ts_mpa,
+            None
+        );
     }
 
     #[test]
