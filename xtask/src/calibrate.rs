@@ -1168,10 +1168,7 @@ fn write_outputs(
     let test_time_s: f64 = all.iter().map(|e| e.measured.run_time_s).sum();
     let targets_shown = crate::workspace_relative(&o.targets_path);
     let seeds_arg = if o.seeds > 1 {
-        format!(
-            " --seeds {} (each result the mean of {} specimens)",
-            o.seeds, o.seeds
-        )
+        format!(" --seeds {}", o.seeds)
     } else {
         String::new()
     };
