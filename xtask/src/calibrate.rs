@@ -1151,6 +1151,9 @@ fn write_outputs(
                 names.push(e.problem.clone());
             }
         }
+        if names.is_empty() {
+            return "not run".into();
+        }
         names
             .iter()
             .map(|n| {
@@ -1191,7 +1194,7 @@ fn write_outputs(
         ),
         format!(
             "The calibration ran on the {} model ({:.0} x {:.0} mm cylinder, R_min {:.3} mm); the \
-             micro-parameters reach the targets at that size only. The packing below is the \
+             micro-parameters were fitted at that size only. The packing below is the \
              original file's.",
             o.size.name(),
             o.size.dimensions_m().0 * 1e3,
