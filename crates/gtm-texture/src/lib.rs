@@ -111,7 +111,7 @@ pub fn cache_key(rock: &Rock, spec: &SpecimenSpec) -> u64 {
 /// Cache key of the packing alone (what [`pack`] reads: the packing, the minerals' mean
 /// friction, the vessel and the seed): FNV-1a over the RON serialisation of
 /// `(ALGORITHM_VERSION, rock.packing, packing_friction(rock), vessel, seed)`. Micro-parameters
-/// other than the friction do not enter, so calibration packs once.
+/// other than the friction do not enter: rocks that differ only in them share a packing.
 pub fn pack_cache_key(rock: &Rock, vessel: &Vessel, seed: u64) -> u64 {
     let s = ron::to_string(&(
         ALGORITHM_VERSION,
