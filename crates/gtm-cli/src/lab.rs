@@ -543,31 +543,39 @@ fn print_fits(name: &str, f: &EnvelopeFits) {
     }
 }
 
+impl Loading {
+    /// Put the loading options that were given into a protocol's settings: the platen (or
+    /// grip) speed, the step budget and the sample interval.
+    fn apply(&self, speed_m_s: &mut f64, max_steps: &mut u64, sample_interval_steps: &mut u64) {
+        if let Some(v) = self.platen_speed_m_s {
+            *speed_m_s = v;
+        }
+        if let Some(v) = self.max_steps {
+            *max_steps = v;
+        }
+        if let Some(v) = self.sample_interval {
+            *sample_interval_steps = v;
+        }
+    }
+}
+
 fn uniaxial_settings(l: &Loading) -> UniaxialSettings {
     let mut s = UniaxialSettings::default();
-    if let Some(v) = l.platen_speed_m_s {
-        s.platen_speed_m_s = v;
-    }
-    if let Some(v) = l.max_steps {
-        s.max_steps = v;
-    }
-    if let Some(v) = l.sample_interval {
-        s.sample_interval_steps = v;
-    }
+    l.apply(
+        &mut s.platen_speed_m_s,
+        &mut s.max_steps,
+        &mut s.sample_interval_steps,
+    );
     s
 }
 
 fn triaxial_settings(l: &Loading) -> TriaxialSettings {
     let mut s = TriaxialSettings::default();
-    if let Some(v) = l.platen_speed_m_s {
-        s.platen_speed_m_s = v;
-    }
-    if let Some(v) = l.max_steps {
-        s.max_steps = v;
-    }
-    if let Some(v) = l.sample_interval {
-        s.sample_interval_steps = v;
-    }
+    l.apply(
+        &mut s.platen_speed_m_s,
+        &mut s.max_steps,
+        &mut s.sample_interval_steps,
+    );
     s
 }
 
@@ -653,15 +661,11 @@ pub fn tension(c: &Common, l: &Loading, grip_mm: Option<f64>) -> Result<()> {
     job.crack_frames = l.crack_frames;
     header(&job, "direct tension");
     let mut s = TensionSettings::default();
-    if let Some(v) = l.platen_speed_m_s {
-        s.grip_speed_m_s = v;
-    }
-    if let Some(v) = l.max_steps {
-        s.max_steps = v;
-    }
-    if let Some(v) = l.sample_interval {
-        s.sample_interval_steps = v;
-    }
+    l.apply(
+        &mut s.grip_speed_m_s,
+        &mut s.max_steps,
+        &mut s.sample_interval_steps,
+    );
     if let Some(g) = grip_mm {
         s.grip_thickness_m = g * 1e-3;
     }
@@ -677,15 +681,11 @@ pub fn brazilian(c: &Common, l: &Loading) -> Result<()> {
     job.crack_frames = l.crack_frames;
     header(&job, "Brazilian disc (disc axis z, loaded along x)");
     let mut s = BrazilianSettings::default();
-    if let Some(v) = l.platen_speed_m_s {
-        s.platen_speed_m_s = v;
-    }
-    if let Some(v) = l.max_steps {
-        s.max_steps = v;
-    }
-    if let Some(v) = l.sample_interval {
-        s.sample_interval_steps = v;
-    }
+    l.apply(
+        &mut s.platen_speed_m_s,
+        &mut s.max_steps,
+        &mut s.sample_interval_steps,
+    );
     let run = with_progress(|p| run_brazilian_job(&job, &s, p))?;
     print_run(&run);
     Ok(())
