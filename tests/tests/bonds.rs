@@ -328,3 +328,35 @@ fn bonds_enter_the_critical_time_step() {
     let expected = (2.0 * m / kt).sqrt().min((2.0 * i / kr).sqrt());
     assert_relative_eq!(bonded.dt_critical, expected, max_relative = 1e-12);
 }
+
+/// `install_uniform_flat_joints` installs the flat joint that `install_bonds` with the explicit
+/// rule would: the same count, `kn = E/(R_i + R_j)`, the friction and strength given, tag 0.
+#[test]
+fn uniform_flat_joints_equal_the_explicit_rule() {
+    let s = BondStrength::new(5e6, 7e6, 0.4).unwrap();
+    let mut a = chain(4, SimSettings::default());
+    let n = a
+        .install_uniform_flat_joints(1e-8, E_BOND, KRATIO, 0.5, s)
+        .unwrap();
+    let mut b = chain(4, SimSettings::default());
+    let (_, m) = b
+        .install_bonds(1e-8, |_| {
+            Some((BondChoice::FlatJoint(fj_params(s, 1, 3)), 0))
+        })
+        .unwrap();
+    assert_eq!((n, m), (3, 3));
+    let (fa, fb) = (a.flat_joints(), b.flat_joints());
+    assert_eq!(fa.pairs, fb.pairs);
+    assert_eq!(fa.tag, vec![0; 3]);
+    for c in 0..3 {
+        assert_eq!(fa.params[c], fb.params[c]);
+        assert_relative_eq!(fa.params[c].kn, E_BOND / (2.0 * R), max_relative = 1e-12);
+    }
+    // An invalid parameter is an error naming it, not a silent skip.
+    let mut c = chain(2, SimSettings::default());
+    let e = c
+        .install_uniform_flat_joints(1e-8, -1.0, KRATIO, 0.5, s)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("flat_joint.modulus") && e.contains("-1"), "{e}");
+}

@@ -372,12 +372,12 @@ fn collect(dir: &Path, rows: &mut Vec<Row>) -> Result<()> {
 /// Helpers shared by the unit tests.
 #[cfg(test)]
 pub(crate) mod test_util {
-    use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+    use gtm_contact::BondStrength;
     use gtm_core::material::Material;
     use gtm_core::particles::ParticleStore;
     use gtm_core::Vec3;
     use gtm_sim::samples::relaxed_box_packing;
-    use gtm_sim::{BondChoice, SimSettings, Simulation};
+    use gtm_sim::{SimSettings, Simulation};
     use std::path::PathBuf;
     use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -434,25 +434,9 @@ pub(crate) mod test_util {
             ..Default::default()
         };
         let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-        let radius = sim.particles.radius.clone();
         let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
-        sim.install_bonds(0.05 * 0.3 * mm, |c| {
-            let fj = FlatJointParams::ball_ball(
-                20e9,
-                1.5,
-                radius[c.i],
-                radius[c.j],
-                1.0,
-                0.5,
-                strength,
-                1,
-                3,
-                Microstructure::Bonded,
-            )
+        sim.install_uniform_flat_joints(0.05 * 0.3 * mm, 20e9, 1.5, 0.5, strength)
             .unwrap();
-            Some((BondChoice::FlatJoint(fj), 0))
-        })
-        .unwrap();
         sim
     }
 }

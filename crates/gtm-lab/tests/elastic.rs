@@ -5,12 +5,12 @@
 //! this checks both measurements as well as the protocols. Tolerances and measured values are in
 //! the test.
 
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+use gtm_contact::BondStrength;
 use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_lab::{elastic_moduli, run_triaxial, run_uniaxial, ModulusWindow, StressBasis};
 use gtm_lab::{TriaxialSettings, UniaxialSettings};
-use gtm_sim::{BondChoice, SimSettings, Simulation};
+use gtm_sim::{SimSettings, Simulation};
 use gtm_texture::rock::LAC_DU_BONNET_RON;
 use gtm_texture::{pack, Rock, Vessel};
 
@@ -47,25 +47,9 @@ fn unbreakable_cylinder() -> Simulation {
         ..Default::default()
     };
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-    let radius = sim.particles.radius.clone();
     let strength = BondStrength::new(1e12, 1e12, 30f64.to_radians()).unwrap();
-    sim.install_bonds(0.0, |c| {
-        let fj = FlatJointParams::ball_ball(
-            20e9,
-            1.5,
-            radius[c.i],
-            radius[c.j],
-            1.0,
-            0.5,
-            strength,
-            1,
-            3,
-            Microstructure::Bonded,
-        )
+    sim.install_uniform_flat_joints(0.0, 20e9, 1.5, 0.5, strength)
         .unwrap();
-        Some((BondChoice::FlatJoint(fj), 0))
-    })
-    .unwrap();
     sim
 }
 

@@ -1,7 +1,7 @@
 //! The uniaxial and direct-tension protocols on a small flat-jointed cylinder (about 700 spheres):
 //! each loads, peaks, stops after the peak, and its analysis is consistent. Runs in seconds.
 
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+use gtm_contact::BondStrength;
 use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
@@ -12,7 +12,7 @@ use gtm_lab::{
 use gtm_lab::{run_brazilian, run_triaxial, BrazilianSettings, DiscAxis, TriaxialSettings};
 use gtm_lab::{StressBasis, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{BondChoice, SimSettings, Simulation};
+use gtm_sim::{SimSettings, Simulation};
 
 const MM: f64 = 1e-3;
 
@@ -70,25 +70,9 @@ fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation 
         ..Default::default()
     };
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-    let radius = sim.particles.radius.clone();
     let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
-    sim.install_bonds(0.05 * 0.3 * MM, |c| {
-        let fj = FlatJointParams::ball_ball(
-            20e9,
-            1.5,
-            radius[c.i],
-            radius[c.j],
-            1.0,
-            0.5,
-            strength,
-            1,
-            3,
-            Microstructure::Bonded,
-        )
+    sim.install_uniform_flat_joints(0.05 * 0.3 * MM, 20e9, 1.5, 0.5, strength)
         .unwrap();
-        Some((BondChoice::FlatJoint(fj), 0))
-    })
-    .unwrap();
     sim
 }
 

@@ -1022,6 +1022,51 @@ impl Simulation {
         Ok(counts)
     }
 
+    /// Bond every contact whose gap is at or below `installation_gap` \[m\] with the same
+    /// flat joint (via [`Simulation::install_bonds`]): effective modulus `modulus_pa`, stiffness
+    /// ratio `stiffness_ratio`, friction `friction`, `strength`, `N_r = 1`, `N_α = 3`, radius
+    /// multiplier 1, bonded, tag 0; `kn = E/(R_i + R_j)` per contact from its radii. The bonded
+    /// one-material block of tests and examples. Returns the flat joints installed.
+    ///
+    /// # Errors
+    /// An invalid flat-joint parameter (named) or installation gap.
+    pub fn install_uniform_flat_joints(
+        &mut self,
+        installation_gap: Real,
+        modulus_pa: Real,
+        stiffness_ratio: Real,
+        friction: Real,
+        strength: gtm_contact::BondStrength,
+    ) -> Result<usize> {
+        let radius = self.particles.radius.clone();
+        let mut err = None;
+        let (_, fj) =
+            self.install_bonds(installation_gap, |c| {
+                match FlatJointParams::ball_ball(
+                    modulus_pa,
+                    stiffness_ratio,
+                    radius[c.i],
+                    radius[c.j],
+                    1.0,
+                    friction,
+                    strength,
+                    1,
+                    3,
+                    gtm_contact::Microstructure::Bonded,
+                ) {
+                    Ok(p) => Some((BondChoice::FlatJoint(p), 0)),
+                    Err(e) => {
+                        err.get_or_insert(e);
+                        None
+                    }
+                }
+            })?;
+        match err {
+            Some(e) => Err(e),
+            None => Ok(fj),
+        }
+    }
+
     /// Mutable access to the parameters of the bonded contacts (for strength scatter): calls `f`
     /// for every parallel bond and every flat joint, in bucket order.
     pub fn for_each_bond_strength(
