@@ -12,7 +12,7 @@ use gtm_io::lab::{
     run_ucs_job, EnvelopeRun, LabJob, LabProgress, SpecimenRun, TestRun,
 };
 use gtm_lab::{
-    BrazilianSettings, EnvelopeFits, TensionSettings, TestReport, TriaxialSettings,
+    BrazilianSettings, Confinement, EnvelopeFits, TensionSettings, TestReport, TriaxialSettings,
     UniaxialSettings,
 };
 use gtm_texture::rock::LAC_DU_BONNET_RON;
@@ -29,6 +29,27 @@ pub enum Size {
     Small,
     /// Cylinder 25 x 50 mm as in Zhao et al. 2021 (Brazilian disc 25 x 12.5 mm).
     Paper,
+}
+
+/// How a triaxial test confines the specimen (`--confinement`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
+pub enum ConfinementArg {
+    /// A rigid, frictionless cylindrical wall, a stress servo at σ3 (PFC practice); lateral
+    /// strain from its radius.
+    #[default]
+    Wall,
+    /// A flexible membrane: σ3 as a uniform traction on the outermost particles, as a laboratory
+    /// jacket; lateral strain from the strain gauge at mid-height.
+    Membrane,
+}
+
+impl From<ConfinementArg> for Confinement {
+    fn from(c: ConfinementArg) -> Self {
+        match c {
+            ConfinementArg::Wall => Confinement::Wall,
+            ConfinementArg::Membrane => Confinement::Membrane,
+        }
+    }
 }
 
 /// Specimen shapes of `gtm specimen`.
@@ -569,8 +590,11 @@ fn uniaxial_settings(l: &Loading) -> UniaxialSettings {
     s
 }
 
-fn triaxial_settings(l: &Loading) -> TriaxialSettings {
-    let mut s = TriaxialSettings::default();
+fn triaxial_settings(l: &Loading, confinement: ConfinementArg) -> TriaxialSettings {
+    let mut s = TriaxialSettings {
+        confinement: confinement.into(),
+        ..Default::default()
+    };
     l.apply(
         &mut s.platen_speed_m_s,
         &mut s.max_steps,
@@ -692,12 +716,17 @@ pub fn brazilian(c: &Common, l: &Loading) -> Result<()> {
 }
 
 /// `gtm triaxial`.
-pub fn triaxial(c: &Common, l: &Loading, confining_mpa: &[f64]) -> Result<()> {
+pub fn triaxial(
+    c: &Common,
+    l: &Loading,
+    confining_mpa: &[f64],
+    confinement: ConfinementArg,
+) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "triaxial")?;
     job.crack_frames = l.crack_frames;
     header(&job, "triaxial compression");
-    let s = triaxial_settings(l);
+    let s = triaxial_settings(l, confinement);
     let runs = with_progress(|p| run_triaxial_job(&job, &s, confining_mpa, p))?;
     print_set(&runs);
     if let Some(r) = runs.first() {
@@ -708,12 +737,17 @@ pub fn triaxial(c: &Common, l: &Loading, confining_mpa: &[f64]) -> Result<()> {
 }
 
 /// `gtm envelope`.
-pub fn envelope(c: &Common, l: &Loading, confining_mpa: &[f64]) -> Result<()> {
+pub fn envelope(
+    c: &Common,
+    l: &Loading,
+    confining_mpa: &[f64],
+    confinement: ConfinementArg,
+) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "envelope")?;
     job.crack_frames = l.crack_frames;
     header(&job, "strength envelope (uniaxial + triaxial)");
-    let (u, t) = (uniaxial_settings(l), triaxial_settings(l));
+    let (u, t) = (uniaxial_settings(l), triaxial_settings(l, confinement));
     let run: EnvelopeRun = with_progress(|p| run_envelope_job(&job, &u, &t, confining_mpa, p))?;
     print_set(&run.runs);
     let e = &run.envelope;

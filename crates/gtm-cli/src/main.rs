@@ -61,6 +61,9 @@ enum Job {
         /// Confining stresses in MPa, comma-separated
         #[arg(long, value_name = "MPA,...", value_delimiter = ',', required = true, value_parser = lab::non_negative_arg, allow_hyphen_values = true)]
         confining_mpa: Vec<f64>,
+        /// How sigma3 reaches the lateral surface: a servo-controlled rigid wall, or a flexible membrane (a uniform traction on the outermost particles, as a laboratory jacket)
+        #[arg(long, value_enum, default_value_t = lab::ConfinementArg::Wall)]
+        confinement: lab::ConfinementArg,
         #[command(flatten)]
         common: Common,
         #[command(flatten)]
@@ -88,6 +91,9 @@ enum Job {
         /// Confining stresses of the triaxial tests in MPa, comma-separated
         #[arg(long, value_name = "MPA,...", value_delimiter = ',', default_value = "5,10,20,40", value_parser = lab::non_negative_arg, allow_hyphen_values = true)]
         confining_mpa: Vec<f64>,
+        /// How sigma3 reaches the lateral surface: a servo-controlled rigid wall, or a flexible membrane (a uniform traction on the outermost particles, as a laboratory jacket)
+        #[arg(long, value_enum, default_value_t = lab::ConfinementArg::Wall)]
+        confinement: lab::ConfinementArg,
         #[command(flatten)]
         common: Common,
         #[command(flatten)]
@@ -185,9 +191,10 @@ fn run(cli: Cli) -> Result<()> {
         Job::Ucs { common, loading } => lab::ucs(&common, &loading),
         Job::Triaxial {
             confining_mpa,
+            confinement,
             common,
             loading,
-        } => lab::triaxial(&common, &loading, &confining_mpa),
+        } => lab::triaxial(&common, &loading, &confining_mpa, confinement),
         Job::Tension {
             grip_mm,
             common,
@@ -196,9 +203,10 @@ fn run(cli: Cli) -> Result<()> {
         Job::Brazilian { common, loading } => lab::brazilian(&common, &loading),
         Job::Envelope {
             confining_mpa,
+            confinement,
             common,
             loading,
-        } => lab::envelope(&common, &loading, &confining_mpa),
+        } => lab::envelope(&common, &loading, &confining_mpa, confinement),
         Job::Check { scene } => {
             let c = gtm_io::check_scene_file(&scene)?;
             println!(

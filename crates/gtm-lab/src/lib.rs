@@ -29,7 +29,9 @@
 //! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
 //! - [`tension`]: the direct tension protocol with end grips ([`run_direct_tension`]).
 //! - [`brazilian`]: the Brazilian disc test ([`run_brazilian`], `σ_t = 2F/(πDt)`).
-//! - [`triaxial`]: the triaxial protocol with a servo-controlled cylindrical wall ([`run_triaxial`]).
+//! - [`triaxial`]: the triaxial protocol with a servo-controlled cylindrical wall or a flexible
+//!   membrane ([`run_triaxial`], [`Confinement`]).
+//! - [`membrane`]: σ3 as a uniform traction on the outermost particles ([`membrane::Membrane`]).
 //! - [`report`]: [`TestReport`] (the `summary.json` of one test: peak, moduli, every σci method
 //!   with a named headline, σcd, tensile strength, crack counts per category and class,
 //!   quasi-static warning) and [`EnvelopeReport`] (Hoek-Brown with s = 1 and s free, linear fits).
@@ -46,6 +48,7 @@ pub mod curve;
 pub mod extent;
 pub mod gauge;
 pub mod hoek_brown;
+pub mod membrane;
 pub mod report;
 pub mod tension;
 pub mod triaxial;
@@ -76,5 +79,5 @@ pub use report::{
     TestKind, TestReport, ThresholdReport, PRE_PEAK_FROM_FRACTION,
 };
 pub use tension::{run_direct_tension, TensionResult, TensionSettings};
-pub use triaxial::{run_triaxial, TriaxialResult, TriaxialSettings};
+pub use triaxial::{run_triaxial, Confinement, TriaxialResult, TriaxialSettings};
 pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialSettings};

@@ -1,15 +1,25 @@
 //! Triaxial compression protocol (physics.md §5) as a state machine over a [`Simulation`].
 //!
-//! 1. **Hydrostatic stage.** A frictionless cylindrical wall (inside of a cylinder about the
-//!    specimen's z axis) and two platens are stress servos at the confining stress σ3
-//!    (`v = G (σ_target − σ)`, physics.md §5). The stage ends when the three wall stresses are within
+//! The confining stress σ3 reaches the lateral surface in one of two ways ([`Confinement`]):
+//! - **Wall** (default): a frictionless cylindrical wall (inside of a cylinder about the
+//!   specimen's z axis) whose radius is a stress servo at σ3 (`v = G (σ_target − σ)`, physics.md
+//!   §5); lateral strain from the wall radius `ε_l = −(R_w − R_w0)/R_w0`; σ1 over `π R_w²`.
+//! - **Membrane**: σ3 as a uniform traction on the outermost particles ([`crate::membrane`]), the
+//!   laboratory jacket; lateral strain from the lateral strain gauge on the specimen (the
+//!   instrument of the uniaxial test); σ1 over `π R²` with `R` the membrane's specimen radius.
+//!   A rigid wall moves every particle it touches by one radius; the jacket does not, and only it
+//!   gives the uniaxial test's elastic constants back at low confinement (issue 5, must-show 1:
+//!   `tests/elastic.rs`).
+//!
+//! 1. **Hydrostatic stage.** The lateral confinement and two platens, stress servos at σ3, load
+//!    the specimen. The stage ends when the lateral and the two platen stresses are within
 //!    `hydrostatic_tolerance` of σ3 and the unbalanced-force ratio is below 1e-3.
-//! 2. **Axial stage.** The platens approach at a ramped constant speed while the cylinder wall keeps
-//!    servoing σ3. Axial stress `σ1 = ½(|F_top,z| + |F_bottom,z|)/(π R_w²)` over the current wall
-//!    radius `R_w`; axial strain from the platen gap, lateral strain `ε_l = −(R_w − R_w0)/R_w0`
-//!    (contraction-positive), both counted from the start of the axial stage; the confining stress
-//!    felt by the wall is recorded at every sample. The strain gauges on the specimen
-//!    ([`StrainGauges`]) give [`TriaxialResult::gauge_curve`].
+//! 2. **Axial stage.** The platens approach at a ramped constant speed while σ3 is held. Axial
+//!    stress `σ1 = ½(|F_top,z| + |F_bottom,z|)/(π R²)` over the current radius; axial strain from
+//!    the platen gap, lateral strain as above (contraction-positive), both counted from the start
+//!    of the axial stage; the confining stress felt by the wall (applied by the membrane) is
+//!    recorded at every sample. The strain gauges on the specimen ([`StrainGauges`]) give
+//!    [`TriaxialResult::gauge_curve`].
 //! 3. Stops when, after at least one break, the deviatoric stress `q = σ1 − σ3` falls below
 //!    `stop_fraction` of its peak, or at `max_steps`.
 
@@ -17,12 +27,13 @@ use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_
 use crate::curve::TestCurve;
 use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::gauge::StrainGauges;
+use crate::membrane::Membrane;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
-use gtm_sim::{Simulation, Wall};
+use gtm_sim::{Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the triaxial test.
@@ -50,6 +61,32 @@ pub struct TriaxialSettings {
     pub sample_interval_steps: u64,
     /// Effective modulus of the wall contacts \[Pa\].
     pub wall_modulus_pa: Real,
+    /// How σ3 reaches the lateral surface: the servo-controlled cylindrical wall (default) or a
+    /// flexible membrane ([`Confinement`]).
+    #[serde(default, skip_serializing_if = "Confinement::is_wall")]
+    pub confinement: Confinement,
+}
+
+/// How the confining stress is applied to the lateral surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Confinement {
+    /// A rigid, frictionless cylindrical wall whose radius is a stress servo at σ3 (PFC
+    /// practice; lateral strain from the wall radius). It moves every surface particle it
+    /// touches by one radius.
+    #[default]
+    Wall,
+    /// A flexible membrane: σ3 as a uniform traction on the outermost particles
+    /// ([`crate::membrane`]; lateral strain on the membrane particles), as a laboratory jacket.
+    Membrane,
+}
+
+impl Confinement {
+    /// Whether this is the default wall (kept out of serialised settings, so that the settings
+    /// of a wall test read as they did before the membrane existed).
+    pub fn is_wall(&self) -> bool {
+        *self == Confinement::Wall
+    }
 }
 
 impl Default for TriaxialSettings {
@@ -65,6 +102,7 @@ impl Default for TriaxialSettings {
             max_steps: 2_000_000,
             sample_interval_steps: 50,
             wall_modulus_pa: 60e9,
+            confinement: Confinement::Wall,
         }
     }
 }
@@ -78,7 +116,7 @@ pub struct TriaxialResult {
     /// ([`StrainGauges`]: axial over the middle half, lateral on the mid-height surface band),
     /// zeroed at the start of the axial stage.
     pub gauge_curve: TestCurve,
-    /// Confining stress felt by the cylinder wall per sample \[Pa\].
+    /// Confining stress felt by the cylinder wall (applied by the membrane) per sample \[Pa\].
     pub confinement_pa: Vec<Real>,
     /// Simulated time of each sample \[s\].
     pub time_s: Vec<Real>,
@@ -99,6 +137,13 @@ pub struct TriaxialResult {
     pub quasi_static: QuasiStatic,
     /// Why it ended.
     pub stop: StopReason,
+}
+
+/// The lateral confinement of a running test.
+enum Lateral {
+    /// Index of the servo wall.
+    Wall(usize),
+    Membrane(Membrane),
 }
 
 /// Run a triaxial test along z (see the module docs). `progress(step, q_pa)` at every sample.
@@ -128,42 +173,72 @@ pub fn run_triaxial(
         relaxation: 0.5,
         max_speed_m_s: s.servo_max_speed_m_s,
     };
-    let lateral = sim.walls.len();
-    sim.walls.push(Wall::new(
-        "confinement",
-        WallShape::CylinderInside {
-            base: Vec3::new(centre.x, centre.y, 0.0),
-            axis: Vec3::Z,
-            radius: rho_max,
-        },
-        servo,
-        wm,
-    ));
+    let mut lateral = match s.confinement {
+        Confinement::Wall => {
+            sim.walls.push(Wall::new(
+                "confinement",
+                WallShape::CylinderInside {
+                    base: Vec3::new(centre.x, centre.y, 0.0),
+                    axis: Vec3::Z,
+                    radius: rho_max,
+                },
+                servo,
+                wm,
+            ));
+            Lateral::Wall(sim.walls.len() - 1)
+        }
+        Confinement::Membrane => {
+            Lateral::Membrane(Membrane::drape(&sim.particles, &ext, zmin, zmax)?)
+        }
+    };
     let (bottom, top) = add_platens(sim, centre, zmin, zmax, servo, wm);
     sim.invalidate();
+    let plane_z = |w: &Wall| match w.shape {
+        WallShape::Plane { point, .. } => point.z,
+        _ => 0.0,
+    };
+    // Apply σ3 (membrane) and return the confining stress on the lateral surface.
+    let confine = |sim: &mut Simulation, lateral: &mut Lateral| -> Result<Real> {
+        match lateral {
+            Lateral::Wall(w) => Ok(sim.walls[*w].stress()),
+            Lateral::Membrane(m) => {
+                let (zb, zt) = (plane_z(&sim.walls[bottom]), plane_z(&sim.walls[top]));
+                let applied = m.apply(&mut sim.particles, zb, zt, s.confining_stress_pa)?;
+                // No cylinder to take the platen area from: π R_m².
+                let r = m.radius(&sim.particles);
+                for w in [bottom, top] {
+                    sim.walls[w].area = WallArea::Fixed(std::f64::consts::PI * r * r);
+                }
+                Ok(applied)
+            }
+        }
+    };
     // Hydrostatic stage.
     let s3 = s.confining_stress_pa;
     let breaks_start = sim.breaks.total();
     let mut hydro = 0u64;
+    confine(sim, &mut lateral)?;
     loop {
         sim.step()?;
         hydro += 1;
         if hydro % s.sample_interval_steps == 0 {
-            let ok = [lateral, bottom, top].iter().all(|&w| {
-                (sim.walls[w].stress() - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0)
-            });
+            let sl = confine(sim, &mut lateral)?;
+            let ok = [sl, sim.walls[bottom].stress(), sim.walls[top].stress()]
+                .iter()
+                .all(|&st| (st - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0));
             if ok && sim.unbalanced_force_ratio() < 1e-3 {
                 break;
             }
         }
         if hydro >= s.hydrostatic_max_steps {
+            let sl = confine(sim, &mut lateral)?;
             return Err(GtmError::invalid(
                 "triaxial.hydrostatic_max_steps",
                 s.hydrostatic_max_steps,
                 format!(
-                    "the hydrostatic stage did not reach {:e} Pa within this many steps (wall stresses {:e}, {:e}, {:e} Pa)",
+                    "the hydrostatic stage did not reach {:e} Pa within this many steps (lateral, bottom and top stresses {:e}, {:e}, {:e} Pa)",
                     s3,
-                    sim.walls[lateral].stress(),
+                    sl,
                     sim.walls[bottom].stress(),
                     sim.walls[top].stress()
                 ),
@@ -177,16 +252,16 @@ pub fn run_triaxial(
     sim.walls[top].motion = WallMotion::Velocity {
         velocity_m_s: Vec3::ZERO,
     };
-    let plane_z = |w: &Wall| match w.shape {
-        WallShape::Plane { point, .. } => point.z,
-        _ => 0.0,
-    };
-    let radius_of = |w: &Wall| match w.shape {
-        WallShape::CylinderInside { radius, .. } => radius,
-        _ => 0.0,
+    // Radius that carries σ1, and the lateral strain.
+    let radius_of = |sim: &Simulation, lateral: &Lateral| match lateral {
+        Lateral::Wall(w) => match sim.walls[*w].shape {
+            WallShape::CylinderInside { radius, .. } => radius,
+            _ => 0.0,
+        },
+        Lateral::Membrane(m) => m.radius(&sim.particles),
     };
     let h0 = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
-    let rw0 = radius_of(&sim.walls[lateral]);
+    let rw0 = radius_of(sim, &lateral);
     gauges.zero(&sim.particles);
     let (mut gauge_ea, mut gauge_el) = (Vec::new(), Vec::new());
     let breaks0 = sim.breaks.total();
@@ -212,19 +287,22 @@ pub fn run_triaxial(
             continue;
         }
         let h = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
-        let rw = radius_of(&sim.walls[lateral]);
+        let rw = radius_of(sim, &lateral);
         let area = std::f64::consts::PI * rw * rw;
         let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
         let sigma1 = f / area;
         ea.push((h0 - h) / h0);
-        el.push(-(rw - rw0) / rw0);
         let (ga, gl) = gauges.read(&sim.particles);
+        el.push(match &lateral {
+            Lateral::Wall(_) => -(rw - rw0) / rw0,
+            Lateral::Membrane(_) => gl,
+        });
         gauge_ea.push(ga);
         gauge_el.push(gl);
         s1.push(sigma1);
         q.push(sigma1 - s3);
         cc.push(sim.breaks.total() - breaks0);
-        conf.push(sim.walls[lateral].stress());
+        conf.push(confine(sim, &mut lateral)?);
         times.push(sim.time);
         sample_step.push(sim.step);
         means.push(sim.force_means());
@@ -233,6 +311,9 @@ pub fn run_triaxial(
             stop = StopReason::PostPeak;
             break;
         }
+    }
+    if let Lateral::Membrane(m) = &mut lateral {
+        m.release(&mut sim.particles);
     }
     let err = conf
         .iter()
