@@ -12,7 +12,7 @@
 //! `r_min/4` on a side. From the centre of each cell a ray comes in along −ê_ρ; the particle it
 //! meets first (the largest radial coordinate of the ray's entry into a sphere) is the one the
 //! jacket touches there, unless it lies more than `R_max` below `R`: the jacket bridges such a
-//! gap, and the cell is nobody's. The **membrane particles** are those that own at least one cell; each
+//! gap, and the cell goes to the owner of the nearest owned cell of its row. The **membrane particles** are those that own at least one cell; each
 //! carries the weight `w_i = (cells owned)/(cells owned by any)`, its share of the visible surface.
 //!
 //! **Traction** ([`Membrane::apply`], at every sample). Each membrane particle carries
@@ -115,13 +115,28 @@ impl Membrane {
                 }
             }
         }
+        // A ray that passes a gap and meets a particle more than R_max below the surface is a
+        // place the jacket bridges: the cell goes to the owner of the nearest owned cell of its
+        // row (around the circumference), so that every row spreads its load evenly around.
+        let owner: Vec<Option<usize>> = best
+            .iter()
+            .map(|c| c.filter(|(e, _)| *e >= big - ext.r_max).map(|(_, i)| i))
+            .collect();
         let mut owned = vec![0u32; p.len()];
         let mut total = 0u32;
-        // A ray that passes a gap and meets a particle more than R_max below the surface is a
-        // place the jacket bridges: nobody owns it.
-        for &(_, i) in best.iter().flatten().filter(|(e, _)| *e >= big - ext.r_max) {
-            owned[i] += 1;
-            total += 1;
+        for row in owner.chunks(n_theta) {
+            if row.iter().all(Option::is_none) {
+                continue;
+            }
+            for k in 0..n_theta {
+                let found = (0..n_theta).find_map(|d| {
+                    row[(k + d) % n_theta].or(row[(k + n_theta - d % n_theta) % n_theta])
+                });
+                if let Some(i) = found {
+                    owned[i] += 1;
+                    total += 1;
+                }
+            }
         }
         if total == 0 {
             return Err(GtmError::invalid(

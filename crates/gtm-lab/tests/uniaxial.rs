@@ -9,7 +9,9 @@ use gtm_lab::{
     elastic_moduli, peak, run_direct_tension, run_uniaxial, CrackCounts, ModulusWindow, StopReason,
     TensionSettings,
 };
-use gtm_lab::{run_brazilian, run_triaxial, BrazilianSettings, DiscAxis, TriaxialSettings};
+use gtm_lab::{
+    run_brazilian, run_triaxial, BrazilianSettings, Confinement, DiscAxis, TriaxialSettings,
+};
 use gtm_lab::{StressBasis, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{SimSettings, Simulation};
@@ -156,40 +158,71 @@ fn direct_tension_peaks_below_the_compressive_strength() {
     );
 }
 
-#[test]
-fn triaxial_test_holds_the_confinement_and_is_stronger_than_uniaxial() {
+/// A triaxial test at σ3 = 2 MPa on the specimen with the given confinement; it must end past
+/// the peak. Returns the result, the peak σ1 and the simulation.
+fn triaxial_at_2_mpa(confinement: Confinement) -> (gtm_lab::TriaxialResult, f64, Simulation) {
     let mut sim = specimen();
-    let s3 = 2e6;
     let settings = TriaxialSettings {
-        confining_stress_pa: s3,
+        confining_stress_pa: 2e6,
         platen_speed_m_s: 0.1,
         ramp_steps: 500,
         servo_max_speed_m_s: 0.5,
         sample_interval_steps: 20,
         max_steps: 400_000,
         wall_modulus_pa: 20e9,
+        confinement,
         ..Default::default()
     };
     let r = run_triaxial(&mut sim, &settings, |_, _| {}).unwrap();
     assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
-    let pk = peak(&r.curve);
+    let pk = peak(&r.curve).sigma1_pa;
     eprintln!(
-        "triaxial s3 = 2 MPa: peak s1 {:.2} MPa after {} hydrostatic ({} breaks) + {} axial steps, confinement error max {:.3} %",
-        pk.sigma1_pa / 1e6,
+        "triaxial ({confinement:?}) s3 = 2 MPa: peak s1 {:.2} MPa after {} hydrostatic ({} breaks) + {} axial steps, confinement error max {:.3} %",
+        pk / 1e6,
         r.hydrostatic_steps,
         r.hydrostatic_breaks,
         r.steps,
         100.0 * r.confinement_max_error
     );
-    // The peak lies above the confinement. (On this cut-out box packing the hydrostatic stage
-    // already breaks a few hundred flat-joint elements, and the confined peak is barely above the
-    // unconfined one: to be examined on a genesis specimen, see the lab issue.)
-    assert!(pk.sigma1_pa > s3 + 1e6);
+    // The peak lies above the confinement.
+    assert!(pk > 3e6);
+    (r, pk, sim)
+}
+
+#[test]
+fn triaxial_test_holds_the_confinement_and_is_stronger_than_uniaxial() {
+    let (r, _, _) = triaxial_at_2_mpa(Confinement::Wall);
+    // (On this cylinder cut out of a box packing the rigid wall presses on the few protruding
+    // particles, and the hydrostatic stage breaks a few hundred flat-joint elements; the confined
+    // peak is barely above the unconfined one. The membrane below spreads σ3 over the surface:
+    // no break, and a peak of 28.7 against 23.5 MPa.)
     assert!(
         r.confinement_max_error < 0.02,
         "{}",
         r.confinement_max_error
     );
+}
+
+#[test]
+fn triaxial_test_with_a_membrane_applies_the_confinement_and_fails() {
+    let walls_before = specimen().walls.len();
+    let (r, _, sim) = triaxial_at_2_mpa(Confinement::Membrane);
+    // The traction is σ3 by construction; what departs is the small net-force correction.
+    assert!(
+        r.confinement_max_error < 0.005,
+        "{}",
+        r.confinement_max_error
+    );
+    assert_eq!(r.hydrostatic_breaks, 0);
+    // Only the two platens were added, and the membrane forces are gone at the end.
+    assert_eq!(sim.walls.len(), walls_before + 2);
+    assert!(sim
+        .particles
+        .external_force
+        .iter()
+        .all(|f| *f == Vec3::ZERO));
+    // The lateral strain is the gauge's.
+    assert_eq!(r.curve.lateral_strain(), r.gauge_curve.lateral_strain());
 }
 
 #[test]
