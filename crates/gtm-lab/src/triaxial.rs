@@ -77,7 +77,8 @@ pub enum Confinement {
     #[default]
     Wall,
     /// A flexible membrane: σ3 as a uniform traction on the outermost particles
-    /// ([`crate::membrane`]; lateral strain on the membrane particles), as a laboratory jacket.
+    /// ([`crate::membrane`]; lateral strain from the mid-height strain gauge), as a laboratory
+    /// jacket.
     Membrane,
 }
 
@@ -143,6 +144,7 @@ pub struct TriaxialResult {
 enum Lateral {
     /// Index of the servo wall.
     Wall(usize),
+    /// The draped membrane.
     Membrane(Membrane),
 }
 
@@ -173,7 +175,7 @@ pub fn run_triaxial(
         relaxation: 0.5,
         max_speed_m_s: s.servo_max_speed_m_s,
     };
-    let mut lateral = match s.confinement {
+    let lateral = match s.confinement {
         Confinement::Wall => {
             sim.walls.push(Wall::new(
                 "confinement",
@@ -193,12 +195,29 @@ pub fn run_triaxial(
     };
     let (bottom, top) = add_platens(sim, centre, zmin, zmax, servo, wm);
     sim.invalidate();
+    let r = run_stages(sim, s, &lateral, &mut gauges, (bottom, top), &mut progress);
+    // The membrane's forces go, whatever the outcome.
+    if let Lateral::Membrane(m) = &lateral {
+        m.release(&mut sim.particles);
+    }
+    r
+}
+
+/// The hydrostatic and axial stages of [`run_triaxial`] on the walls it set up.
+fn run_stages(
+    sim: &mut Simulation,
+    s: &TriaxialSettings,
+    lateral: &Lateral,
+    gauges: &mut StrainGauges,
+    (bottom, top): (usize, usize),
+    progress: &mut impl FnMut(u64, Real),
+) -> Result<TriaxialResult> {
     let plane_z = |w: &Wall| match w.shape {
         WallShape::Plane { point, .. } => point.z,
         _ => 0.0,
     };
     // Apply σ3 (membrane) and return the confining stress on the lateral surface.
-    let confine = |sim: &mut Simulation, lateral: &mut Lateral| -> Result<Real> {
+    let confine = |sim: &mut Simulation, lateral: &Lateral| -> Result<Real> {
         match lateral {
             Lateral::Wall(w) => Ok(sim.walls[*w].stress()),
             Lateral::Membrane(m) => {
@@ -217,12 +236,12 @@ pub fn run_triaxial(
     let s3 = s.confining_stress_pa;
     let breaks_start = sim.breaks.total();
     let mut hydro = 0u64;
-    confine(sim, &mut lateral)?;
+    confine(sim, lateral)?;
     loop {
         sim.step()?;
         hydro += 1;
         if hydro % s.sample_interval_steps == 0 {
-            let sl = confine(sim, &mut lateral)?;
+            let sl = confine(sim, lateral)?;
             let ok = [sl, sim.walls[bottom].stress(), sim.walls[top].stress()]
                 .iter()
                 .all(|&st| (st - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0));
@@ -231,7 +250,7 @@ pub fn run_triaxial(
             }
         }
         if hydro >= s.hydrostatic_max_steps {
-            let sl = confine(sim, &mut lateral)?;
+            let sl = confine(sim, lateral)?;
             return Err(GtmError::invalid(
                 "triaxial.hydrostatic_max_steps",
                 s.hydrostatic_max_steps,
@@ -261,7 +280,7 @@ pub fn run_triaxial(
         Lateral::Membrane(m) => m.radius(&sim.particles),
     };
     let h0 = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
-    let rw0 = radius_of(sim, &lateral);
+    let rw0 = radius_of(sim, lateral);
     gauges.zero(&sim.particles);
     let (mut gauge_ea, mut gauge_el) = (Vec::new(), Vec::new());
     let breaks0 = sim.breaks.total();
@@ -287,13 +306,13 @@ pub fn run_triaxial(
             continue;
         }
         let h = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
-        let rw = radius_of(sim, &lateral);
+        let rw = radius_of(sim, lateral);
         let area = std::f64::consts::PI * rw * rw;
         let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
         let sigma1 = f / area;
         ea.push((h0 - h) / h0);
         let (ga, gl) = gauges.read(&sim.particles);
-        el.push(match &lateral {
+        el.push(match lateral {
             Lateral::Wall(_) => -(rw - rw0) / rw0,
             Lateral::Membrane(_) => gl,
         });
@@ -302,7 +321,7 @@ pub fn run_triaxial(
         s1.push(sigma1);
         q.push(sigma1 - s3);
         cc.push(sim.breaks.total() - breaks0);
-        conf.push(confine(sim, &mut lateral)?);
+        conf.push(confine(sim, lateral)?);
         times.push(sim.time);
         sample_step.push(sim.step);
         means.push(sim.force_means());
@@ -311,9 +330,6 @@ pub fn run_triaxial(
             stop = StopReason::PostPeak;
             break;
         }
-    }
-    if let Lateral::Membrane(m) = &mut lateral {
-        m.release(&mut sim.particles);
     }
     let err = conf
         .iter()

@@ -226,6 +226,27 @@ fn triaxial_test_with_a_membrane_applies_the_confinement_and_fails() {
 }
 
 #[test]
+fn a_failed_membrane_test_names_the_field_and_leaves_no_force_behind() {
+    let mut sim = specimen();
+    let settings = TriaxialSettings {
+        confining_stress_pa: 2e6,
+        hydrostatic_max_steps: 10,
+        sample_interval_steps: 5,
+        confinement: Confinement::Membrane,
+        ..Default::default()
+    };
+    let e = run_triaxial(&mut sim, &settings, |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("triaxial.hydrostatic_max_steps"), "{e}");
+    assert!(sim
+        .particles
+        .external_force
+        .iter()
+        .all(|f| *f == Vec3::ZERO));
+}
+
+#[test]
 fn brazilian_disc_gives_an_indirect_tensile_strength() {
     let mut sim = disc();
     let settings = BrazilianSettings {
