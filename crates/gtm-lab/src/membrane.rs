@@ -5,15 +5,18 @@
 //! A rigid wall moves every particle it touches by one common radius, a kinematic constraint a
 //! laboratory jacket does not impose. On a small bonded specimen it changes the lateral response:
 //! on the linear 6 × 12 mm specimen of `tests/elastic.rs` (every neighbour bonded) the wall at
-//! σ3 = 1 MPa gives a Poisson's ratio 13 % above the uniaxial one, the membrane 1 %.
+//! σ3 = 1 MPa gives a Poisson's ratio 1-17 % above the uniaxial one (four seeds), the membrane
+//! 0.05-0.5 %.
 //!
-//! **Draping** ([`Membrane::drape`], once, at the start of the test). The lateral surface between
-//! the platens, unrolled at the outer radius `R = max(ρ + r)`, is cut into `n_θ × n_z` cells about
-//! `r_min/4` on a side. From the centre of each cell a ray comes in along −ê_ρ; the particle it
-//! meets first (the largest radial coordinate of the ray's entry into a sphere) is the one the
-//! jacket touches there, unless it lies more than `R_max` below `R`: the jacket bridges such a
-//! gap, and the cell goes to the owner of the nearest owned cell of its row. The **membrane particles** are those that own at least one cell; each
-//! carries the weight `w_i = (cells owned)/(cells owned by any)`, its share of the visible surface.
+//! **Draping** ([`Membrane::drape`], once, at the start of the test). The lateral surface
+//! between the platens, unrolled at the outer radius `R = max(ρ + r)`, is cut into `n_θ × n_z`
+//! cells about `r_min/4` on a side (larger if that would make more than [`MAX_CELLS`]). From the
+//! centre of each cell a ray comes in along −ê_ρ; the particle it meets first (the largest radial
+//! coordinate of the ray's entry into a sphere) is the one the jacket touches there, unless it
+//! lies more than `R_max` below `R`: the jacket bridges such a gap, and the cell goes to the
+//! owner of the nearest owned cell of its row. The **membrane particles** are those that own at
+//! least one cell; each carries the weight `w_i = (cells owned)/(cells owned by any)`, its share
+//! of the surface.
 //!
 //! **Traction** ([`Membrane::apply`], at every sample). Each membrane particle carries
 //!
@@ -37,6 +40,9 @@ use crate::extent::CylinderExtent;
 use gtm_core::particles::ParticleStore;
 use gtm_core::{GtmError, Real, Result, Vec3};
 use std::f64::consts::TAU;
+
+/// Most cells of the draping grid (module docs): about 50 MB of scratch.
+pub const MAX_CELLS: Real = 2e6;
 
 /// The membrane particles, their shares of the surface and the radii at draping (module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -73,7 +79,9 @@ impl Membrane {
             ));
         }
         let big = ext.radius;
-        let cell = 0.25 * r_min;
+        // r_min/4, but no more than MAX_CELLS cells (a very wide size range would otherwise ask
+        // for billions).
+        let cell = (0.25 * r_min).max((TAU * big * h / MAX_CELLS).sqrt());
         let n_theta = ((TAU * big / cell).ceil() as usize).max(16);
         let n_z = ((h / cell).ceil() as usize).max(2);
         let (dtheta, dz) = (TAU / n_theta as Real, h / n_z as Real);
