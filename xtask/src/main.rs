@@ -81,6 +81,11 @@ enum Job {
         /// `cargo xtask calibrate`). The results go to `sweep-<kind>[-<size>]-<file stem>`.
         #[arg(long)]
         rock: Option<PathBuf>,
+        /// Confine the triaxial tests of the `confining` sweep with the flexible membrane (σ3 as
+        /// a uniform traction on the outermost particles) instead of the servo wall; the results
+        /// go to `...-membrane`.
+        #[arg(long)]
+        membrane: bool,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -272,9 +277,13 @@ fn main() -> Result<()> {
             size,
             confining_mpa,
             rock,
+            membrane,
             run,
         } => {
             let mut o = sweep::SweepOptions::new(kind, seeds, size, confining_mpa);
+            if membrane {
+                o.confinement = gtm_lab::Confinement::Membrane;
+            }
             if let Some(path) = rock {
                 let shown = workspace_relative(&path);
                 let text = std::fs::read_to_string(&path)
@@ -284,7 +293,7 @@ fn main() -> Result<()> {
                 o.rock_file = Some(shown);
             }
             let study = run.study(
-                &sweep::study_name(kind, size, o.rock_file.as_deref()),
+                &sweep::study_name(kind, size, o.rock_file.as_deref(), o.confinement),
                 sweep::VERSION,
             );
             let (rows, failed) = sweep::run(&study, &o)?;

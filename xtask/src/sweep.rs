@@ -27,7 +27,7 @@ use crate::output::{num, slope, write_csv, write_text, Stat, Table};
 use anyhow::{anyhow, Result};
 use gtm_io::lab::Protocol;
 use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
-use gtm_lab::{EnvelopePoint, EnvelopeReport, TriaxialSettings};
+use gtm_lab::{Confinement, EnvelopePoint, EnvelopeReport, TriaxialSettings};
 use gtm_texture::Rock;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -90,6 +90,9 @@ pub struct SweepOptions {
     pub rock: Rock,
     /// The rock file given with `--rock` (`None`: the shipped one).
     pub rock_file: Option<String>,
+    /// Confinement of the triaxial tests of the `confining` sweep (`--membrane`: the flexible
+    /// membrane; default the servo wall).
+    pub confinement: Confinement,
 }
 
 impl SweepOptions {
@@ -102,6 +105,7 @@ impl SweepOptions {
             confining_mpa,
             rock: lac_du_bonnet(),
             rock_file: None,
+            confinement: Confinement::Wall,
         }
     }
 }
@@ -123,9 +127,15 @@ impl StudyCase for SweepCase {
     }
 }
 
-/// The study name: `sweep-<kind>`, with `-<size>` unless the size is `small`, and
-/// `-<rock file stem>` when a rock file other than the shipped one is swept.
-pub fn study_name(kind: SweepKind, size: Size, rock_file: Option<&str>) -> String {
+/// The study name: `sweep-<kind>`, with `-<size>` unless the size is `small`,
+/// `-<rock file stem>` when a rock file other than the shipped one is swept, and `-membrane`
+/// when the triaxial tests confine with the membrane.
+pub fn study_name(
+    kind: SweepKind,
+    size: Size,
+    rock_file: Option<&str>,
+    confinement: Confinement,
+) -> String {
     let mut n = match size {
         Size::Small => format!("sweep-{}", kind.name()),
         s => format!("sweep-{}-{}", kind.name(), s.name()),
@@ -137,6 +147,9 @@ pub fn study_name(kind: SweepKind, size: Size, rock_file: Option<&str>) -> Strin
             .unwrap_or("rock");
         n.push('-');
         n.push_str(stem);
+    }
+    if confinement == Confinement::Membrane {
+        n.push_str("-membrane");
     }
     n
 }
@@ -169,6 +182,7 @@ pub fn cases(o: &SweepOptions) -> Vec<SweepCase> {
             let tests = match o.kind {
                 SweepKind::Confining if x > 0.0 => vec![Protocol::Triaxial(TriaxialSettings {
                     confining_stress_pa: x * 1e6,
+                    confinement: o.confinement,
                     ..p.triaxial
                 })],
                 SweepKind::Confining => vec![Protocol::Uniaxial(p.uniaxial)],
@@ -883,7 +897,7 @@ fn write_outputs(
     };
     let (d, h) = o.size.dimensions_m();
     let mut md = format!(
-        "# Sweep: {}\n\n`cargo xtask sweep {} --seeds {} --size {}{}`: {:.0} x {:.0} mm cylinders of \
+        "# Sweep: {}\n\n`cargo xtask sweep {} --seeds {} --size {}{}{}`: {:.0} x {:.0} mm cylinders of \
          {}, {} case(s) finished, {} failed. Values are mean ± sample standard deviation over \
          the seeds; sigma_ci is the report's headline method (secant stiffness, Zhao Eq. 9); crack \
          counts are of the compression test.\n\n",
@@ -895,6 +909,11 @@ fn write_outputs(
             .as_ref()
             .map(|f| format!(" --rock {f}"))
             .unwrap_or_default(),
+        if o.confinement == Confinement::Membrane {
+            " --membrane"
+        } else {
+            ""
+        },
         d * 1e3,
         h * 1e3,
         o.rock.name,
@@ -1010,27 +1029,51 @@ mod tests {
             kind: SweepKind::Confining,
             seeds: 1,
             confining_mpa: vec![0.0, 10.0, 20.0],
-            ..o
+            ..o.clone()
         });
         assert_eq!(conf.len(), 3);
         assert!(matches!(conf[0].lab.tests[0], Protocol::Uniaxial(_)));
         match conf[2].lab.tests[0] {
-            Protocol::Triaxial(t) => assert_eq!(t.confining_stress_pa, 20e6),
+            Protocol::Triaxial(t) => {
+                assert_eq!(t.confining_stress_pa, 20e6);
+                assert_eq!(t.confinement, Confinement::Wall);
+            }
+            _ => panic!("triaxial expected"),
+        }
+        let membrane = cases(&SweepOptions {
+            kind: SweepKind::Confining,
+            seeds: 1,
+            confining_mpa: vec![10.0],
+            confinement: Confinement::Membrane,
+            ..o.clone()
+        });
+        match membrane[1].lab.tests[0] {
+            Protocol::Triaxial(t) => assert_eq!(t.confinement, Confinement::Membrane),
             _ => panic!("triaxial expected"),
         }
         assert_eq!(
-            study_name(SweepKind::DipAngle, Size::Small, None),
+            study_name(
+                SweepKind::Confining,
+                Size::Tiny,
+                None,
+                Confinement::Membrane
+            ),
+            "sweep-confining-tiny-membrane"
+        );
+        assert_eq!(
+            study_name(SweepKind::DipAngle, Size::Small, None, Confinement::Wall),
             "sweep-dip-angle"
         );
         assert_eq!(
-            study_name(SweepKind::DipAngle, Size::Tiny, None),
+            study_name(SweepKind::DipAngle, Size::Tiny, None, Confinement::Wall),
             "sweep-dip-angle-tiny"
         );
         assert_eq!(
             study_name(
                 SweepKind::AspectRatio,
                 Size::Small,
-                Some("x/ldb_calibrated.ron")
+                Some("x/ldb_calibrated.ron"),
+                Confinement::Wall
             ),
             "sweep-aspect-ratio-ldb_calibrated"
         );
