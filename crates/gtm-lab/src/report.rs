@@ -386,6 +386,9 @@ pub struct TestReport {
     pub quasi_static_warning: Option<String>,
     /// Largest relative deviation of the confinement from σ3 in the axial stage (triaxial).
     pub confinement_max_error: Option<f64>,
+    /// How σ3 was applied (triaxial): `wall` (servo wall; lateral strain from its radius) or
+    /// `membrane` (uniform traction; lateral strain from the mid-height gauge).
+    pub confinement: Option<String>,
     /// Everything doubtful about the test or its analysis.
     pub warnings: Vec<String>,
 }
@@ -467,6 +470,7 @@ fn base(
         quasi_static_limit: qs.limit,
         quasi_static_warning: qw,
         confinement_max_error: None,
+        confinement: None,
         warnings,
     }
 }
@@ -613,6 +617,7 @@ impl TestReport {
         rep.hydrostatic_steps = Some(r.hydrostatic_steps);
         rep.hydrostatic_breaks = Some(r.hydrostatic_breaks);
         rep.confinement_max_error = Some(r.confinement_max_error);
+        rep.confinement = Some(r.confinement.name().to_string());
         if r.confinement_max_error > opt.confinement_tolerance {
             rep.warnings.push(format!(
                 "the confinement departed from sigma3 by up to {:.2} % (tolerance {:.1} %)",
@@ -1128,6 +1133,7 @@ mod tests {
             sample_step: (1..=n as u64).collect(),
             force_means: vec![(1e-4, 1.0); n],
             confinement_max_error: 0.03,
+            confinement: crate::Confinement::Membrane,
             hydrostatic_steps: 500,
             hydrostatic_breaks: 2,
             steps: n as u64,
@@ -1140,6 +1146,7 @@ mod tests {
         assert!((rep.peak_deviatoric_stress_mpa.unwrap() - 206.8).abs() < 1e-9);
         assert!((rep.crack_damage_stress_mpa.unwrap() - 184.0).abs() < 1e-9);
         assert_eq!(rep.hydrostatic_breaks, Some(2));
+        assert_eq!(rep.confinement.as_deref(), Some("membrane"));
         assert!(rep.warnings.iter().any(|w| w.contains("confinement")));
         // Same moduli as the unconfined curve (deviatoric basis).
         let u = TestReport::from_uniaxial(

@@ -83,6 +83,14 @@ pub enum Confinement {
 }
 
 impl Confinement {
+    /// Name in outputs: `wall` or `membrane`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Confinement::Wall => "wall",
+            Confinement::Membrane => "membrane",
+        }
+    }
+
     /// Whether this is the default wall (kept out of serialised settings, so that the settings
     /// of a wall test read as they did before the membrane existed).
     pub fn is_wall(&self) -> bool {
@@ -128,6 +136,8 @@ pub struct TriaxialResult {
     pub sample_step: Vec<u64>,
     /// Largest relative deviation of the confinement from σ3 during the axial stage \[-\].
     pub confinement_max_error: Real,
+    /// How σ3 was applied.
+    pub confinement: Confinement,
     /// Steps of the hydrostatic stage.
     pub hydrostatic_steps: u64,
     /// Breaks during the hydrostatic stage.
@@ -347,6 +357,7 @@ fn run_stages(
         force_means: means,
         sample_step,
         confinement_max_error: err,
+        confinement: s.confinement,
         hydrostatic_steps: hydro,
         hydrostatic_breaks: breaks0 - breaks_start,
         steps,
