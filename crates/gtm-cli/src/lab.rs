@@ -8,8 +8,9 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use gtm_io::lab::{
-    run_brazilian_job, run_envelope_job, run_specimen_job, run_tension_job, run_triaxial_job,
-    run_ucs_job, EnvelopeRun, LabJob, LabProgress, SpecimenRun, TestRun,
+    checkpoint_path, run_brazilian_job, run_envelope_job, run_specimen_job, run_tension_job,
+    run_triaxial_job, run_ucs_job, Checkpointing, EnvelopeRun, LabJob, LabProgress, SpecimenRun,
+    TestRun,
 };
 use gtm_lab::{
     BrazilianSettings, Confinement, EnvelopeFits, TensionSettings, TestReport, TriaxialSettings,
@@ -172,6 +173,12 @@ pub struct Loading {
     /// Crack-disc VTU frames along the run (the last one holds every crack)
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub crack_frames: usize,
+    /// Uniaxial tests (gtm ucs, and the UCS of gtm envelope): wall time between two checkpoints, written to <run dir>.checkpoint.bin beside the run directory and removed when the test is done; 0 turns them off
+    #[arg(long, value_name = "S", default_value_t = 600.0, value_parser = non_negative_arg, allow_hyphen_values = true)]
+    pub checkpoint_interval_s: f64,
+    /// Uniaxial tests: go on from the checkpoint of a run that was stopped (the inputs must be the same)
+    #[arg(long)]
+    pub resume: bool,
 }
 
 impl Common {
@@ -565,6 +572,27 @@ fn print_fits(name: &str, f: &EnvelopeFits) {
 }
 
 impl Loading {
+    /// Put the output and checkpoint options into a job.
+    fn configure(&self, job: &mut LabJob) {
+        job.crack_frames = self.crack_frames;
+        job.checkpointing =
+            (self.checkpoint_interval_s > 0.0 || self.resume).then_some(Checkpointing {
+                interval_s: if self.checkpoint_interval_s > 0.0 {
+                    self.checkpoint_interval_s
+                } else {
+                    f64::INFINITY
+                },
+                resume: self.resume,
+            });
+        let ck = checkpoint_path(&job.out_dir);
+        if !self.resume && ck.is_file() {
+            eprintln!(
+                "note: {} holds the checkpoint of a stopped run; this run starts again (--resume goes on from it)",
+                ck.display()
+            );
+        }
+    }
+
     /// Put the loading options that were given into a protocol's settings: the platen (or
     /// grip) speed, the step budget and the sample interval.
     fn apply(&self, speed_m_s: &mut f64, max_steps: &mut u64, sample_interval_steps: &mut u64) {
@@ -670,7 +698,7 @@ pub fn specimen(c: &Common, shape: Shape) -> Result<()> {
 pub fn ucs(c: &Common, l: &Loading) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "ucs")?;
-    job.crack_frames = l.crack_frames;
+    l.configure(&mut job);
     header(&job, "uniaxial compression");
     let s = uniaxial_settings(l);
     let run = with_progress(|p| run_ucs_job(&job, &s, p))?;
@@ -682,7 +710,7 @@ pub fn ucs(c: &Common, l: &Loading) -> Result<()> {
 pub fn tension(c: &Common, l: &Loading, grip_mm: Option<f64>) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "tension")?;
-    job.crack_frames = l.crack_frames;
+    l.configure(&mut job);
     header(&job, "direct tension");
     let mut s = TensionSettings::default();
     l.apply(
@@ -702,7 +730,7 @@ pub fn tension(c: &Common, l: &Loading, grip_mm: Option<f64>) -> Result<()> {
 pub fn brazilian(c: &Common, l: &Loading) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Disc, "brazilian")?;
-    job.crack_frames = l.crack_frames;
+    l.configure(&mut job);
     header(&job, "Brazilian disc (disc axis z, loaded along x)");
     let mut s = BrazilianSettings::default();
     l.apply(
@@ -724,7 +752,7 @@ pub fn triaxial(
 ) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "triaxial")?;
-    job.crack_frames = l.crack_frames;
+    l.configure(&mut job);
     header(&job, "triaxial compression");
     let s = triaxial_settings(l, confinement);
     let runs = with_progress(|p| run_triaxial_job(&job, &s, confining_mpa, p))?;
@@ -745,7 +773,7 @@ pub fn envelope(
 ) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "envelope")?;
-    job.crack_frames = l.crack_frames;
+    l.configure(&mut job);
     header(&job, "strength envelope (uniaxial + triaxial)");
     let (u, t) = (uniaxial_settings(l), triaxial_settings(l, confinement));
     let run: EnvelopeRun = with_progress(|p| run_envelope_job(&job, &u, &t, confining_mpa, p))?;

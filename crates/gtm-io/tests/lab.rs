@@ -7,9 +7,9 @@
 use std::path::{Path, PathBuf};
 
 use gtm_io::lab::{
-    class_names, run_brazilian_job, run_specimen_job, run_test_in_dir, run_ucs_job,
-    specimen_cached, CacheOutcome, LabJob, Protocol, RunRecord, CRACKS_CSV_HEADER,
-    HISTORY_CRACK_COLUMNS,
+    checkpoint_path, class_names, run_brazilian_job, run_specimen_job, run_test_in_dir,
+    run_ucs_job, specimen_cached, CacheOutcome, Checkpointing, LabJob, LabProgress, Protocol,
+    RunRecord, CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS,
 };
 use gtm_io::read_csv_table;
 use gtm_lab::{BrazilianSettings, ReportOptions, TensionSettings, TestReport, UniaxialSettings};
@@ -218,6 +218,7 @@ fn ucs_job_and_tension_write_consistent_run_directories() {
         &ReportOptions::default(),
         3,
         &dir,
+        None,
         &mut |_| {},
     )
     .unwrap();
@@ -230,6 +231,78 @@ fn ucs_job_and_tension_write_consistent_run_directories() {
         t.cracks.total, t.steps
     );
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A UCS job killed half-way (a panic in the progress callback) leaves its checkpoint behind;
+/// `resume` with other inputs is refused naming `--resume`; with the same inputs it finishes with
+/// the uninterrupted result, file for file, and removes the checkpoint.
+#[test]
+fn a_killed_ucs_job_resumes_from_its_checkpoint() {
+    let root = temp_dir("resume");
+    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("whole"));
+    job.cache_dir = Some(root.join("cache"));
+    job.crack_frames = 2;
+    let whole = run_ucs_job(&job, &fast_ucs(), &mut |_| {}).unwrap();
+    assert!(!checkpoint_path(&whole.dir).exists());
+    let mut killed = job.clone();
+    killed.out_dir = root.join("killed");
+    killed.checkpointing = Some(Checkpointing {
+        interval_s: 0.0,
+        resume: false,
+    });
+    let half = whole.report.steps / 2;
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_ucs_job(&killed, &fast_ucs(), &mut |e| {
+            if let LabProgress::Sample { step, .. } = e {
+                assert!(step <= half, "killed at step {step}");
+            }
+        })
+    }));
+    assert!(r.is_err(), "the run was to be killed");
+    let ck = checkpoint_path(&killed.out_dir);
+    assert!(ck.is_file(), "no checkpoint at {}", ck.display());
+    assert!(!killed.out_dir.join("summary.json").exists());
+    killed.checkpointing = Some(Checkpointing {
+        interval_s: 0.0,
+        resume: true,
+    });
+    let slower = UniaxialSettings {
+        platen_speed_m_s: 0.04,
+        ..fast_ucs()
+    };
+    let e = run_ucs_job(&killed, &slower, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("--resume"), "{e}");
+    // A staging directory of a killed process (a pid above Linux's largest) is cleared away.
+    let stale = root.join(".killed.partial-4294967-0");
+    std::fs::create_dir_all(&stale).unwrap();
+    let mut first_step = None;
+    let resumed = run_ucs_job(&killed, &fast_ucs(), &mut |e| {
+        if let LabProgress::Sample { step, .. } = e {
+            first_step.get_or_insert(step);
+        }
+    })
+    .unwrap();
+    // It went on from the checkpoint (written every 1000 steps), not from the start.
+    let first_step = first_step.unwrap();
+    assert!(
+        first_step > half.saturating_sub(1100) && first_step <= half + 20,
+        "resumed at step {first_step}, killed after {half}"
+    );
+    assert!(!ck.exists(), "the checkpoint of a finished test is removed");
+    if std::path::Path::new("/proc/self").exists() {
+        assert!(!stale.exists(), "stale staging directory left");
+    }
+    assert_eq!(resumed.report.steps, whole.report.steps);
+    assert_eq!(resumed.report.peak_stress_mpa, whole.report.peak_stress_mpa);
+    assert_eq!(resumed.report.cracks, whole.report.cracks);
+    for f in ["history.csv", "cracks.csv"] {
+        let a = std::fs::read(whole.dir.join(f)).unwrap();
+        let b = std::fs::read(resumed.dir.join(f)).unwrap();
+        assert!(a == b, "{f} differs after the resume");
+    }
+    std::fs::remove_dir_all(&root).ok();
 }
 
 #[test]

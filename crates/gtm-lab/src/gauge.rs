@@ -21,7 +21,7 @@ use gtm_core::particles::ParticleStore;
 use gtm_core::{GtmError, Real, Result, Vec3};
 
 /// Axial and lateral strain gauges fixed on particles of a cylindrical specimen (module docs).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StrainGauges {
     centre: Vec3,
     lower: Vec<usize>,

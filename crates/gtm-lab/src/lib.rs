@@ -80,4 +80,4 @@ pub use report::{
 };
 pub use tension::{run_direct_tension, TensionResult, TensionSettings};
 pub use triaxial::{run_triaxial, Confinement, TriaxialResult, TriaxialSettings};
-pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialSettings};
+pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialRun, UniaxialSettings};

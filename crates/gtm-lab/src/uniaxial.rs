@@ -120,99 +120,190 @@ pub struct UniaxialResult {
 /// Run a uniaxial compression test along z on the specimen in `sim` (a cylinder about the z axis
 /// through the centroid of the particles). Platens are added as two new walls; other walls are
 /// left as they are (remove the vessel before calling). `progress(step, stress_pa)` is called at
-/// every sample.
+/// every sample. The same as [`UniaxialRun::start`], [`UniaxialRun::advance`] to the end and
+/// [`UniaxialRun::finish`].
 pub fn run_uniaxial(
     sim: &mut Simulation,
     s: &UniaxialSettings,
     mut progress: impl FnMut(u64, Real),
 ) -> Result<UniaxialResult> {
-    s.validate()?;
-    let p = &sim.particles;
-    if p.len() < 2 {
-        return Err(GtmError::invalid(
-            "specimen.particles",
-            p.len(),
-            "a uniaxial test needs a specimen",
-        ));
-    }
-    let ext = CylinderExtent::of(p);
-    let (centre, zmin, zmax) = (ext.centre, ext.z_min, ext.z_max);
-    let rho_max = ext.radius;
-    let h0 = zmax - zmin;
-    let r0 = rho_max;
-    let gauges = StrainGauges::new(p, &ext, s.band_fraction, "uniaxial.band_fraction")?;
-    let platen = frictionless_wall(s.platen_modulus_pa);
-    let (bottom, top) = add_platens(sim, centre, zmin, zmax, WallMotion::Fixed, platen);
-    sim.invalidate();
-    let breaks0 = sim.breaks.total();
-    let (mut ea, mut el, mut sa, mut cc) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut times = Vec::new();
-    let mut sample_step = Vec::new();
-    let mut gauge_ea = Vec::new();
-    let mut means = Vec::new();
-    let mut peak: Real = 0.0;
-    let mut stop = StopReason::MaxSteps;
-    let mut steps = 0u64;
-    while steps < s.max_steps {
-        let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
-        sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
-        sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
-        sim.step()?;
-        steps += 1;
-        if steps % s.sample_interval_steps != 0 {
-            continue;
+    let mut run = UniaxialRun::start(sim, s)?;
+    while !run.advance(sim, u64::MAX, &mut progress)? {}
+    run.finish()
+}
+
+/// A uniaxial test in progress: everything the protocol keeps between two steps. It is
+/// serialisable, so that a long test can be checkpointed together with its [`Simulation`] and
+/// resumed; a resumed test gives the result of an uninterrupted one, bit for bit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UniaxialRun {
+    settings: UniaxialSettings,
+    bottom: usize,
+    top: usize,
+    z_min: Real,
+    z_max: Real,
+    h0: Real,
+    r0: Real,
+    gauges: StrainGauges,
+    breaks0: u64,
+    ea: Vec<Real>,
+    el: Vec<Real>,
+    sa: Vec<Real>,
+    cc: Vec<u64>,
+    times: Vec<Real>,
+    sample_step: Vec<u64>,
+    gauge_ea: Vec<Real>,
+    means: Vec<(Real, Real)>,
+    peak: Real,
+    steps: u64,
+    stop: Option<StopReason>,
+}
+
+impl UniaxialRun {
+    /// Check the settings, place the platens and the gauges (see [`run_uniaxial`]).
+    ///
+    /// # Errors
+    /// Invalid settings (named), a specimen of fewer than two particles, gauges with no particle.
+    pub fn start(sim: &mut Simulation, s: &UniaxialSettings) -> Result<Self> {
+        s.validate()?;
+        let p = &sim.particles;
+        if p.len() < 2 {
+            return Err(GtmError::invalid(
+                "specimen.particles",
+                p.len(),
+                "a uniaxial test needs a specimen",
+            ));
         }
-        let zb = match sim.walls[bottom].shape {
-            WallShape::Plane { point, .. } => point.z,
-            _ => zmin,
-        };
-        let zt = match sim.walls[top].shape {
-            WallShape::Plane { point, .. } => point.z,
-            _ => zmax,
-        };
-        let axial = (h0 - (zt - zb)) / h0;
-        let (gauge_axial, lateral) = gauges.read(&sim.particles);
-        gauge_ea.push(gauge_axial);
-        let radius = r0 * (1.0 - lateral);
-        let area = std::f64::consts::PI * radius * radius;
-        let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
-        let stress = f / area;
-        ea.push(axial);
-        el.push(lateral);
-        sa.push(stress);
-        cc.push(sim.breaks.total() - breaks0);
-        times.push(sim.time);
-        sample_step.push(sim.step);
-        means.push(sim.force_means());
-        peak = peak.max(stress);
-        progress(steps, stress);
-        // Post-peak only once the specimen has cracked (early-loading fluctuations are not a peak).
-        if peak > 0.0 && cc.last().is_some_and(|&c| c > 0) && post_peak_below(&sa, s.stop_fraction)
-        {
-            stop = StopReason::PostPeak;
-            break;
-        }
+        let ext = CylinderExtent::of(p);
+        let (centre, z_min, z_max) = (ext.centre, ext.z_min, ext.z_max);
+        let gauges = StrainGauges::new(p, &ext, s.band_fraction, "uniaxial.band_fraction")?;
+        let platen = frictionless_wall(s.platen_modulus_pa);
+        let (bottom, top) = add_platens(sim, centre, z_min, z_max, WallMotion::Fixed, platen);
+        sim.invalidate();
+        Ok(UniaxialRun {
+            settings: *s,
+            bottom,
+            top,
+            z_min,
+            z_max,
+            h0: z_max - z_min,
+            r0: ext.radius,
+            gauges,
+            breaks0: sim.breaks.total(),
+            ea: Vec::new(),
+            el: Vec::new(),
+            sa: Vec::new(),
+            cc: Vec::new(),
+            times: Vec::new(),
+            sample_step: Vec::new(),
+            gauge_ea: Vec::new(),
+            means: Vec::new(),
+            peak: 0.0,
+            steps: 0,
+            stop: None,
+        })
     }
-    let curve = TestCurve::new(ea, el, sa, 0.0, cc)?;
-    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
-    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
-    let gauge_curve = TestCurve::new(
-        gauge_ea,
-        curve.lateral_strain().to_vec(),
-        curve.axial_stress_pa().to_vec(),
-        0.0,
-        curve.crack_count().to_vec(),
-    )?;
-    Ok(UniaxialResult {
-        curve,
-        gauge_curve,
-        time_s: times,
-        sample_step,
-        force_means: means,
-        quasi_static: qs,
-        steps,
-        stop,
-        initial_height_m: h0,
-        initial_radius_m: r0,
-    })
+
+    /// Steps done so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Run at most `budget` more steps; returns whether the test has ended (post-peak stop or
+    /// `max_steps`). `sim` must be the simulation the run was started on (or restored from the
+    /// same checkpoint).
+    ///
+    /// # Errors
+    /// Those of [`Simulation::step`].
+    pub fn advance(
+        &mut self,
+        sim: &mut Simulation,
+        budget: u64,
+        progress: &mut impl FnMut(u64, Real),
+    ) -> Result<bool> {
+        let s = self.settings;
+        let (bottom, top) = (self.bottom, self.top);
+        let mut done = 0u64;
+        while self.stop.is_none() && done < budget {
+            if self.steps >= s.max_steps {
+                self.stop = Some(StopReason::MaxSteps);
+                break;
+            }
+            let v = ramped_speed(self.steps, s.ramp_steps, s.platen_speed_m_s);
+            sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
+            sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
+            sim.step()?;
+            self.steps += 1;
+            done += 1;
+            if self.steps % s.sample_interval_steps != 0 {
+                continue;
+            }
+            let zb = match sim.walls[bottom].shape {
+                WallShape::Plane { point, .. } => point.z,
+                _ => self.z_min,
+            };
+            let zt = match sim.walls[top].shape {
+                WallShape::Plane { point, .. } => point.z,
+                _ => self.z_max,
+            };
+            let axial = (self.h0 - (zt - zb)) / self.h0;
+            let (gauge_axial, lateral) = self.gauges.read(&sim.particles);
+            self.gauge_ea.push(gauge_axial);
+            let radius = self.r0 * (1.0 - lateral);
+            let area = std::f64::consts::PI * radius * radius;
+            let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
+            let stress = f / area;
+            self.ea.push(axial);
+            self.el.push(lateral);
+            self.sa.push(stress);
+            self.cc.push(sim.breaks.total() - self.breaks0);
+            self.times.push(sim.time);
+            self.sample_step.push(sim.step);
+            self.means.push(sim.force_means());
+            self.peak = self.peak.max(stress);
+            progress(self.steps, stress);
+            // Post-peak only once the specimen has cracked (early-loading fluctuations are not a
+            // peak).
+            if self.peak > 0.0
+                && self.cc.last().is_some_and(|&c| c > 0)
+                && post_peak_below(&self.sa, s.stop_fraction)
+            {
+                self.stop = Some(StopReason::PostPeak);
+            }
+        }
+        if self.stop.is_none() && self.steps >= s.max_steps {
+            self.stop = Some(StopReason::MaxSteps);
+        }
+        Ok(self.stop.is_some())
+    }
+
+    /// The result of the test (of the steps run so far, if it has not ended: stop reason
+    /// `max_steps`).
+    ///
+    /// # Errors
+    /// A curve that cannot be formed (no sample yet).
+    pub fn finish(self) -> Result<UniaxialResult> {
+        let curve = TestCurve::new(self.ea, self.el, self.sa, 0.0, self.cc)?;
+        let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
+        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        let gauge_curve = TestCurve::new(
+            self.gauge_ea,
+            curve.lateral_strain().to_vec(),
+            curve.axial_stress_pa().to_vec(),
+            0.0,
+            curve.crack_count().to_vec(),
+        )?;
+        Ok(UniaxialResult {
+            curve,
+            gauge_curve,
+            time_s: self.times,
+            sample_step: self.sample_step,
+            force_means: self.means,
+            quasi_static: qs,
+            steps: self.steps,
+            stop: self.stop.unwrap_or(StopReason::MaxSteps),
+            initial_height_m: self.h0,
+            initial_radius_m: self.r0,
+        })
+    }
 }

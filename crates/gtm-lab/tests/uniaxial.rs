@@ -12,7 +12,7 @@ use gtm_lab::{
 use gtm_lab::{
     run_brazilian, run_triaxial, BrazilianSettings, Confinement, DiscAxis, TriaxialSettings,
 };
-use gtm_lab::{StressBasis, UniaxialSettings};
+use gtm_lab::{StressBasis, UniaxialRun, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{SimSettings, Simulation};
 
@@ -76,6 +76,44 @@ fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation 
     sim.install_uniform_flat_joints(0.05 * 0.3 * MM, 20e9, 1.5, 0.5, strength)
         .unwrap();
     sim
+}
+
+/// A uniaxial test checkpointed half-way (the simulation through its binary checkpoint, the run
+/// through bincode, as `gtm ucs` does) and resumed gives the uninterrupted result bit for bit.
+#[test]
+fn a_uniaxial_test_resumed_from_a_checkpoint_gives_the_same_result() {
+    let settings = UniaxialSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        ..Default::default()
+    };
+    let mut a = specimen();
+    let whole = run_uniaxial(&mut a, &settings, |_, _| {}).unwrap();
+    let mut b = specimen();
+    let mut run = UniaxialRun::start(&mut b, &settings).unwrap();
+    let half = whole.steps / 2 + 7;
+    assert!(!run.advance(&mut b, half, &mut |_, _| {}).unwrap());
+    assert_eq!(run.steps(), half);
+    let sim_bytes = b.checkpoint().unwrap();
+    let run_bytes = bincode::serialize(&run).unwrap();
+    drop((b, run));
+    let mut b = Simulation::from_checkpoint(&sim_bytes).unwrap();
+    let mut run: UniaxialRun = bincode::deserialize(&run_bytes).unwrap();
+    while !run.advance(&mut b, 1000, &mut |_, _| {}).unwrap() {}
+    let resumed = run.finish().unwrap();
+    assert_eq!(resumed.steps, whole.steps);
+    assert_eq!(resumed.stop, whole.stop);
+    assert!(resumed.curve == whole.curve, "the curves differ");
+    assert!(
+        resumed.gauge_curve == whole.gauge_curve,
+        "the gauge curves differ"
+    );
+    assert_eq!(resumed.sample_step, whole.sample_step);
+    assert_eq!(a.cracks.len(), b.cracks.len());
+    assert_eq!(a.particles.pos, b.particles.pos);
 }
 
 #[test]

@@ -71,8 +71,34 @@ fn check_dest(dest: &Path) -> Result<()> {
     }
 }
 
+/// Remove the staging directories `.{name}.partial-<pid>-<n>` in `parent` left by processes that
+/// were stopped (killed runs: their pid is no longer running). Where running processes cannot be
+/// listed (no `/proc`), nothing is removed.
+fn remove_stale_stages(parent: &Path, name: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{name}.partial-");
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().to_string();
+        let Some(rest) = file.strip_prefix(&prefix) else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 impl Staging {
-    /// Check `dest` and create the staging directory beside it.
+    /// Check `dest` and create the staging directory beside it; staging directories of stopped
+    /// processes beside it are removed.
     pub(crate) fn begin(dest: &Path) -> Result<Self> {
         check_dest(dest)?;
         let dest = std::path::absolute(dest).map_err(|e| io_err(dest, "bad path", e))?;
@@ -84,6 +110,7 @@ impl Staging {
         let parent = dest.parent().unwrap_or(Path::new(".")).to_path_buf();
         std::fs::create_dir_all(&parent)
             .map_err(|e| io_err(&parent, "cannot create directory", e))?;
+        remove_stale_stages(&parent, &name);
         let n = STAGE_COUNTER.fetch_add(1, Ordering::Relaxed);
         let tmp = parent.join(format!(".{name}.partial-{}-{n}", std::process::id()));
         if tmp.exists() {

@@ -20,6 +20,11 @@
 //! | `cracks.png` | crack counts per category against the axial strain (displacement) |
 //! | `run.ron` | the [`RunRecord`]: gtm version, rock (resolved, SI), specimen spec and seed, cache key, protocol settings, simulation settings, analysis options, threads |
 //!
+//! A uniaxial test also writes a checkpoint, `<run dir>.checkpoint.bin` beside the run
+//! directory, every [`Checkpointing::interval_s`] of wall time, and removes it once the run
+//! directory is in place; [`Checkpointing::resume`] goes on from it (`gtm ucs --resume`) with
+//! the result of an uninterrupted run. The other protocols (shorter) are not checkpointed.
+//!
 //! A specimen directory ([`run_specimen_job`]) holds `specimen_stats.json`, `specimen.vtu`
 //! (particles with mineral and grain), `contacts.vtu` (bonded contacts at their contact points
 //! with class tag and law), `cross_section.png` (particles cut by the two mid planes, coloured by
@@ -34,8 +39,11 @@
 //! about z, so the Brazilian job loads it along x ([`DiscAxis::Z`]).
 
 mod cache;
+mod checkpoint;
 mod files;
 mod plots;
+
+pub use checkpoint::{checkpoint_path, Checkpointing};
 
 pub use cache::{
     cache_file, check_seeds_fit, load_cached, specimen_cached, store_cached, CacheOutcome,
@@ -48,10 +56,9 @@ use std::time::Instant;
 
 use gtm_core::{GtmError, Real, Result};
 use gtm_lab::{
-    run_brazilian, run_direct_tension, run_triaxial, run_uniaxial, BrazilianResult,
-    BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport, ReportContext, ReportOptions,
-    TensionResult, TensionSettings, TestReport, TriaxialResult, TriaxialSettings, UniaxialResult,
-    UniaxialSettings,
+    run_brazilian, run_direct_tension, run_triaxial, BrazilianResult, BrazilianSettings, DiscAxis,
+    EnvelopePoint, EnvelopeReport, ReportContext, ReportOptions, TensionResult, TensionSettings,
+    TestReport, TriaxialResult, TriaxialSettings, UniaxialResult, UniaxialRun, UniaxialSettings,
 };
 use gtm_sim::{SimSettings, Simulation};
 use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
@@ -157,10 +164,13 @@ pub struct LabJob {
     pub options: ReportOptions,
     /// Crack-disc frames written along the run (at least 1: the final one).
     pub crack_frames: usize,
+    /// Checkpoints of uniaxial tests ([`Checkpointing`]; `None`: never).
+    pub checkpointing: Option<Checkpointing>,
 }
 
 impl LabJob {
-    /// A job with the default analysis, the cache off, and 10 crack frames.
+    /// A job with the default analysis, the cache off, 10 crack frames and checkpoints of
+    /// uniaxial tests every 10 minutes (no resume).
     pub fn new(
         rock: Rock,
         rock_source: impl Into<String>,
@@ -176,6 +186,7 @@ impl LabJob {
             threads: None,
             options: ReportOptions::default(),
             crack_frames: 10,
+            checkpointing: Some(Checkpointing::default()),
         }
     }
 
@@ -300,10 +311,16 @@ pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
 /// `sim_settings` are filled in). This is the core of the test jobs, usable with any bonded
 /// specimen (for example one built by hand in a test).
 ///
+/// A uniaxial test is checkpointed as `checkpointing` says ([`Checkpointing`]; `None`: never) to
+/// [`checkpoint_path`]`(dir)`, and resumed from there when asked; the other protocols run
+/// without checkpoints.
+///
 /// # Errors
 /// Those of the protocol (invalid settings name the field), [`GtmError::InvalidInput`] naming
 /// `--out` when `dir` exists and is not a run directory, [`GtmError::Io`] naming the path when a
-/// file cannot be written.
+/// file cannot be written, and those of [`Checkpointing::resume`] (a checkpoint written for
+/// other inputs names `--resume`).
+#[allow(clippy::too_many_arguments)]
 pub fn run_test_in_dir(
     sim: &Simulation,
     class_names: &[String],
@@ -313,15 +330,39 @@ pub fn run_test_in_dir(
     options: &ReportOptions,
     crack_frames: usize,
     dir: &Path,
+    checkpointing: Option<Checkpointing>,
     progress: &mut ProgressFn,
 ) -> Result<TestReport> {
     let stage = files::Staging::begin(dir)?;
+    let mut record = record.clone();
+    record.protocol = Some(*protocol);
+    record.sim_settings = Some({
+        let mut st = sim.settings.clone();
+        st.record_cracks = true;
+        st
+    });
+    let ck_path = checkpoint_path(dir);
+    let inputs = checkpoint::inputs_of(&record)?;
     let mut sim = sim.clone();
     sim.settings.record_cracks = true;
-    let cracks0 = sim.cracks.len();
-    let initial = sim.particles.pos.clone();
-    let t_start = sim.time;
-    let contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
+    let mut cracks0 = sim.cracks.len();
+    let mut initial = sim.particles.pos.clone();
+    let mut t_start = sim.time;
+    let mut contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
+    let mut elapsed_before = 0.0;
+    let mut resumed_run = None;
+    if let (Some(c), Protocol::Uniaxial(_)) = (checkpointing, protocol) {
+        if c.resume && ck_path.is_file() {
+            let (ck, restored) = checkpoint::read(&ck_path, &inputs)?;
+            sim = restored;
+            cracks0 = ck.cracks0;
+            initial = ck.initial;
+            t_start = ck.t_start;
+            contacts = ck.contacts;
+            elapsed_before = ck.elapsed_s;
+            resumed_run = Some(ck.run);
+        }
+    }
     progress(LabProgress::TestStarted {
         label,
         max_steps: protocol.max_steps(),
@@ -339,7 +380,31 @@ pub fn run_test_in_dir(
     };
     let outcome = match protocol {
         Protocol::Uniaxial(s) => {
-            Outcome::Uniaxial(run_uniaxial(&mut sim, s, |k, v| on_sample(k, v, 1e6))?)
+            let mut run = match resumed_run {
+                Some(r) => r,
+                None => UniaxialRun::start(&mut sim, s)?,
+            };
+            let mut last = Instant::now();
+            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
+            while !run.advance(&mut sim, 1000, &mut sample)? {
+                if let Some(c) = checkpointing {
+                    if last.elapsed().as_secs_f64() >= c.interval_s {
+                        let ck = checkpoint::UniaxialCheckpoint {
+                            inputs: inputs.clone(),
+                            sim: sim.checkpoint()?,
+                            run: run.clone(),
+                            cracks0,
+                            initial: initial.clone(),
+                            t_start,
+                            contacts,
+                            elapsed_s: elapsed_before + clock.elapsed().as_secs_f64(),
+                        };
+                        checkpoint::write(&ck_path, &ck)?;
+                        last = Instant::now();
+                    }
+                }
+            }
+            Outcome::Uniaxial(run.finish()?)
         }
         Protocol::Triaxial(s) => {
             Outcome::Triaxial(run_triaxial(&mut sim, s, |k, v| on_sample(k, v, 1e6))?)
@@ -351,7 +416,7 @@ pub fn run_test_in_dir(
             Outcome::Brazilian(run_brazilian(&mut sim, s, |k, v| on_sample(k, v, 1e3))?)
         }
     };
-    let run_time_s = clock.elapsed().as_secs_f64();
+    let run_time_s = elapsed_before + clock.elapsed().as_secs_f64();
     progress(LabProgress::Writing { dir });
     let cracks = &sim.cracks[cracks0..];
     let ctx = ReportContext {
@@ -376,11 +441,14 @@ pub fn run_test_in_dir(
     files::write_crack_frames(tmp, &outcome, cracks, crack_frames, sim.time)?;
     files::write_particle_frames(tmp, &sim, &initial, t_start, cracks)?;
     plots::test_plots(tmp, &outcome, cracks, &report)?;
-    let mut record = record.clone();
-    record.protocol = Some(*protocol);
-    record.sim_settings = Some(sim.settings.clone());
     write_ron_atomic(&tmp.join("run.ron"), &record)?;
     stage.commit()?;
+    if ck_path.is_file() {
+        std::fs::remove_file(&ck_path).map_err(|e| GtmError::Io {
+            path: ck_path.display().to_string(),
+            message: format!("cannot remove the finished test's checkpoint: {e}"),
+        })?;
+    }
     Ok(report)
 }
 
@@ -403,6 +471,7 @@ fn run_one(
         &job.options,
         job.crack_frames,
         dir,
+        job.checkpointing,
         progress,
     )?;
     Ok(TestRun {
@@ -559,6 +628,7 @@ fn triaxial_set(
             &job.options,
             job.crack_frames,
             &dir,
+            job.checkpointing,
             progress,
         )?;
         runs.push(TestRun {
@@ -610,6 +680,7 @@ pub fn run_envelope_job(
         &job.options,
         job.crack_frames,
         &dir,
+        job.checkpointing,
         progress,
     )?;
     let mut runs = vec![TestRun {
