@@ -8,11 +8,14 @@ use std::path::{Path, PathBuf};
 
 use gtm_io::lab::{
     checkpoint_path, class_names, run_brazilian_job, run_specimen_job, run_test_in_dir,
-    run_ucs_job, specimen_cached, CacheOutcome, Checkpointing, LabJob, LabProgress, Protocol,
-    RunRecord, CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS,
+    run_triaxial_job, run_ucs_job, specimen_cached, triaxial_dir_name, CacheOutcome, Checkpointing,
+    LabJob, LabProgress, Protocol, RunRecord, CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS,
 };
 use gtm_io::read_csv_table;
-use gtm_lab::{BrazilianSettings, ReportOptions, TensionSettings, TestReport, UniaxialSettings};
+use gtm_lab::{
+    BrazilianSettings, ReportOptions, TensionSettings, TestReport, TriaxialSettings,
+    UniaxialSettings,
+};
 use gtm_texture::rock::LAC_DU_BONNET_RON;
 use gtm_texture::{Rock, SpecimenSpec, Vessel};
 
@@ -294,6 +297,69 @@ fn a_killed_ucs_job_resumes_from_its_checkpoint() {
     if std::path::Path::new("/proc/self").exists() {
         assert!(!stale.exists(), "stale staging directory left");
     }
+    assert_eq!(resumed.report.steps, whole.report.steps);
+    assert_eq!(resumed.report.peak_stress_mpa, whole.report.peak_stress_mpa);
+    assert_eq!(resumed.report.cracks, whole.report.cracks);
+    for f in ["history.csv", "cracks.csv"] {
+        let a = std::fs::read(whole.dir.join(f)).unwrap();
+        let b = std::fs::read(resumed.dir.join(f)).unwrap();
+        assert!(a == b, "{f} differs after the resume");
+    }
+    std::fs::remove_dir_all(&root).ok();
+}
+
+/// The same for a triaxial job (membrane), killed in its axial stage.
+#[test]
+fn a_killed_triaxial_job_resumes_from_its_checkpoint() {
+    let root = temp_dir("resume-triaxial");
+    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("whole"));
+    job.cache_dir = Some(root.join("cache"));
+    job.crack_frames = 2;
+    let settings = TriaxialSettings {
+        platen_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        confinement: gtm_lab::Confinement::Membrane,
+        ..Default::default()
+    };
+    let run = |job: &LabJob, progress: &mut dyn FnMut(LabProgress)| {
+        run_triaxial_job(job, &settings, &[2.0], &mut |e| progress(e)).map(|mut v| v.remove(0))
+    };
+    let whole = run(&job, &mut |_| {}).unwrap();
+    let mut killed = job.clone();
+    killed.out_dir = root.join("killed");
+    killed.checkpointing = Some(Checkpointing {
+        interval_s: 0.0,
+        resume: false,
+    });
+    let half = whole.report.steps / 2;
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run(&killed, &mut |e| {
+            if let LabProgress::Sample { step, .. } = e {
+                assert!(step <= half, "killed at step {step}");
+            }
+        })
+    }));
+    assert!(r.is_err(), "the run was to be killed");
+    let ck = checkpoint_path(&killed.out_dir.join(triaxial_dir_name(2.0)));
+    assert!(ck.is_file(), "no checkpoint at {}", ck.display());
+    killed.checkpointing = Some(Checkpointing {
+        interval_s: 0.0,
+        resume: true,
+    });
+    let mut first_step = None;
+    let resumed = run(&killed, &mut |e| {
+        if let LabProgress::Sample { step, .. } = e {
+            first_step.get_or_insert(step);
+        }
+    })
+    .unwrap();
+    let first_step = first_step.unwrap();
+    assert!(
+        first_step > half.saturating_sub(1100) && first_step <= half + 20,
+        "resumed at step {first_step}, killed after {half}"
+    );
+    assert!(!ck.exists());
     assert_eq!(resumed.report.steps, whole.report.steps);
     assert_eq!(resumed.report.peak_stress_mpa, whole.report.peak_stress_mpa);
     assert_eq!(resumed.report.cracks, whole.report.cracks);

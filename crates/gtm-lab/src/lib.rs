@@ -79,5 +79,5 @@ pub use report::{
     TestKind, TestReport, ThresholdReport, PRE_PEAK_FROM_FRACTION,
 };
 pub use tension::{run_direct_tension, TensionResult, TensionSettings};
-pub use triaxial::{run_triaxial, Confinement, TriaxialResult, TriaxialSettings};
+pub use triaxial::{run_triaxial, Confinement, TriaxialResult, TriaxialRun, TriaxialSettings};
 pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialRun, UniaxialSettings};

@@ -45,7 +45,7 @@ use std::f64::consts::TAU;
 pub const MAX_CELLS: Real = 2e6;
 
 /// The membrane particles, their shares of the surface and the radii at draping (module docs).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Membrane {
     centre: Vec3,
     /// Membrane particles and their weights `w_i` (summing to 1).

@@ -151,6 +151,7 @@ pub struct TriaxialResult {
 }
 
 /// The lateral confinement of a running test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 enum Lateral {
     /// Index of the servo wall.
     Wall(usize),
@@ -159,209 +160,341 @@ enum Lateral {
 }
 
 /// Run a triaxial test along z (see the module docs). `progress(step, q_pa)` at every sample.
+/// The same as [`TriaxialRun::start`], [`TriaxialRun::advance`] to the end and
+/// [`TriaxialRun::finish`]; the membrane's forces are released whatever the outcome.
 pub fn run_triaxial(
     sim: &mut Simulation,
     s: &TriaxialSettings,
     mut progress: impl FnMut(u64, Real),
 ) -> Result<TriaxialResult> {
-    require_non_negative("triaxial.confining_stress_pa", s.confining_stress_pa)?;
-    require_positive("triaxial.platen_speed_m_s", s.platen_speed_m_s)?;
-    require_positive("triaxial.servo_max_speed_m_s", s.servo_max_speed_m_s)?;
-    require_range("triaxial.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
-    require_positive("triaxial.hydrostatic_tolerance", s.hydrostatic_tolerance)?;
-    if s.sample_interval_steps == 0 {
-        return Err(GtmError::invalid(
-            "triaxial.sample_interval_steps",
-            0,
-            "must be at least 1",
-        ));
-    }
-    let ext = CylinderExtent::of(&sim.particles);
-    let (centre, zmin, zmax, rho_max) = (ext.centre, ext.z_min, ext.z_max, ext.radius);
-    let mut gauges = StrainGauges::new(&sim.particles, &ext, 0.5, "triaxial.gauge")?;
-    let wm = frictionless_wall(s.wall_modulus_pa);
-    let servo = WallMotion::Servo {
-        target_stress_pa: s.confining_stress_pa,
-        relaxation: 0.5,
-        max_speed_m_s: s.servo_max_speed_m_s,
-    };
-    let lateral = match s.confinement {
-        Confinement::Wall => {
-            sim.walls.push(Wall::new(
-                "confinement",
-                WallShape::CylinderInside {
-                    base: Vec3::new(centre.x, centre.y, 0.0),
-                    axis: Vec3::Z,
-                    radius: rho_max,
-                },
-                servo,
-                wm,
-            ));
-            Lateral::Wall(sim.walls.len() - 1)
-        }
-        Confinement::Membrane => {
-            Lateral::Membrane(Membrane::drape(&sim.particles, &ext, zmin, zmax)?)
-        }
-    };
-    let (bottom, top) = add_platens(sim, centre, zmin, zmax, servo, wm);
-    sim.invalidate();
-    let r = run_stages(sim, s, &lateral, &mut gauges, (bottom, top), &mut progress);
-    // The membrane's forces go, whatever the outcome.
-    if let Lateral::Membrane(m) = &lateral {
-        m.release(&mut sim.particles);
-    }
-    r
+    let mut run = TriaxialRun::start(sim, s)?;
+    let r = (|| {
+        while !run.advance(sim, s, u64::MAX, &mut progress)? {}
+        Ok(())
+    })();
+    run.release(sim);
+    r?;
+    run.finish(s)
 }
 
-/// The hydrostatic and axial stages of [`run_triaxial`] on the walls it set up.
-fn run_stages(
-    sim: &mut Simulation,
-    s: &TriaxialSettings,
-    lateral: &Lateral,
-    gauges: &mut StrainGauges,
-    (bottom, top): (usize, usize),
-    progress: &mut impl FnMut(u64, Real),
-) -> Result<TriaxialResult> {
-    let plane_z = |w: &Wall| match w.shape {
+/// The samples of the axial stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct AxialStage {
+    h0: Real,
+    rw0: Real,
+    breaks0: u64,
+    ea: Vec<Real>,
+    el: Vec<Real>,
+    s1: Vec<Real>,
+    q: Vec<Real>,
+    cc: Vec<u64>,
+    conf: Vec<Real>,
+    means: Vec<(Real, Real)>,
+    times: Vec<Real>,
+    sample_step: Vec<u64>,
+    gauge_ea: Vec<Real>,
+    gauge_el: Vec<Real>,
+    steps: u64,
+}
+
+/// A triaxial test in progress (hydrostatic or axial stage): everything the protocol keeps
+/// between two steps, serialisable so that a long test can be checkpointed with its
+/// [`Simulation`] and resumed with the result of an uninterrupted one. The settings are not
+/// part of it: every call takes the settings the run was started with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TriaxialRun {
+    lateral: Lateral,
+    gauges: StrainGauges,
+    bottom: usize,
+    top: usize,
+    breaks_start: u64,
+    hydro: u64,
+    axial: Option<AxialStage>,
+    stop: Option<StopReason>,
+}
+
+fn plane_z(w: &Wall) -> Real {
+    match w.shape {
         WallShape::Plane { point, .. } => point.z,
         _ => 0.0,
-    };
-    // Apply σ3 (membrane) and return the confining stress on the lateral surface.
-    let confine = |sim: &mut Simulation, lateral: &Lateral| -> Result<Real> {
-        match lateral {
+    }
+}
+
+impl TriaxialRun {
+    /// Check the settings, place the confinement, the platens and the gauges (module docs).
+    ///
+    /// # Errors
+    /// Invalid settings (named), a specimen the gauges or the membrane cannot be put on.
+    pub fn start(sim: &mut Simulation, s: &TriaxialSettings) -> Result<Self> {
+        require_non_negative("triaxial.confining_stress_pa", s.confining_stress_pa)?;
+        require_positive("triaxial.platen_speed_m_s", s.platen_speed_m_s)?;
+        require_positive("triaxial.servo_max_speed_m_s", s.servo_max_speed_m_s)?;
+        require_range("triaxial.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
+        require_positive("triaxial.hydrostatic_tolerance", s.hydrostatic_tolerance)?;
+        if s.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "triaxial.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        let ext = CylinderExtent::of(&sim.particles);
+        let (centre, zmin, zmax, rho_max) = (ext.centre, ext.z_min, ext.z_max, ext.radius);
+        let gauges = StrainGauges::new(&sim.particles, &ext, 0.5, "triaxial.gauge")?;
+        let wm = frictionless_wall(s.wall_modulus_pa);
+        let servo = WallMotion::Servo {
+            target_stress_pa: s.confining_stress_pa,
+            relaxation: 0.5,
+            max_speed_m_s: s.servo_max_speed_m_s,
+        };
+        let lateral = match s.confinement {
+            Confinement::Wall => {
+                sim.walls.push(Wall::new(
+                    "confinement",
+                    WallShape::CylinderInside {
+                        base: Vec3::new(centre.x, centre.y, 0.0),
+                        axis: Vec3::Z,
+                        radius: rho_max,
+                    },
+                    servo,
+                    wm,
+                ));
+                Lateral::Wall(sim.walls.len() - 1)
+            }
+            Confinement::Membrane => {
+                Lateral::Membrane(Membrane::drape(&sim.particles, &ext, zmin, zmax)?)
+            }
+        };
+        let (bottom, top) = add_platens(sim, centre, zmin, zmax, servo, wm);
+        sim.invalidate();
+        let run = TriaxialRun {
+            lateral,
+            gauges,
+            bottom,
+            top,
+            breaks_start: sim.breaks.total(),
+            hydro: 0,
+            axial: None,
+            stop: None,
+        };
+        run.confine(sim, s)?;
+        Ok(run)
+    }
+
+    /// Steps done so far, hydrostatic and axial.
+    pub fn steps(&self) -> u64 {
+        self.hydro + self.axial.as_ref().map_or(0, |a| a.steps)
+    }
+
+    /// Apply σ3 (membrane) and return the confining stress on the lateral surface.
+    fn confine(&self, sim: &mut Simulation, s: &TriaxialSettings) -> Result<Real> {
+        match &self.lateral {
             Lateral::Wall(w) => Ok(sim.walls[*w].stress()),
             Lateral::Membrane(m) => {
-                let (zb, zt) = (plane_z(&sim.walls[bottom]), plane_z(&sim.walls[top]));
+                let (zb, zt) = (
+                    plane_z(&sim.walls[self.bottom]),
+                    plane_z(&sim.walls[self.top]),
+                );
                 let applied = m.apply(&mut sim.particles, zb, zt, s.confining_stress_pa)?;
                 // No cylinder to take the platen area from: π R_m².
                 let r = m.radius(&sim.particles);
-                for w in [bottom, top] {
+                for w in [self.bottom, self.top] {
                     sim.walls[w].area = WallArea::Fixed(std::f64::consts::PI * r * r);
                 }
                 Ok(applied)
             }
         }
-    };
-    // Hydrostatic stage.
-    let s3 = s.confining_stress_pa;
-    let breaks_start = sim.breaks.total();
-    let mut hydro = 0u64;
-    confine(sim, lateral)?;
-    loop {
-        sim.step()?;
-        hydro += 1;
-        if hydro % s.sample_interval_steps == 0 {
-            let sl = confine(sim, lateral)?;
-            let ok = [sl, sim.walls[bottom].stress(), sim.walls[top].stress()]
-                .iter()
-                .all(|&st| (st - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0));
-            if ok && sim.unbalanced_force_ratio() < 1e-3 {
-                break;
+    }
+
+    /// Radius that carries σ1.
+    fn radius(&self, sim: &Simulation) -> Real {
+        match &self.lateral {
+            Lateral::Wall(w) => match sim.walls[*w].shape {
+                WallShape::CylinderInside { radius, .. } => radius,
+                _ => 0.0,
+            },
+            Lateral::Membrane(m) => m.radius(&sim.particles),
+        }
+    }
+
+    /// Zero the membrane's forces (a no-op with the wall). [`run_triaxial`] does it at the end;
+    /// a caller driving [`TriaxialRun::advance`] itself does it once the test is over.
+    pub fn release(&self, sim: &mut Simulation) {
+        if let Lateral::Membrane(m) = &self.lateral {
+            m.release(&mut sim.particles);
+        }
+    }
+
+    /// Run at most `budget` more steps with the settings `s` the run was started with; returns
+    /// whether the test has ended (post-peak stop or `max_steps`).
+    ///
+    /// # Errors
+    /// Those of [`Simulation::step`], and `triaxial.hydrostatic_max_steps` when the hydrostatic
+    /// stage does not settle.
+    pub fn advance(
+        &mut self,
+        sim: &mut Simulation,
+        s: &TriaxialSettings,
+        budget: u64,
+        progress: &mut impl FnMut(u64, Real),
+    ) -> Result<bool> {
+        let (bottom, top) = (self.bottom, self.top);
+        let s3 = s.confining_stress_pa;
+        let mut done = 0u64;
+        // Hydrostatic stage.
+        while self.axial.is_none() && done < budget {
+            sim.step()?;
+            self.hydro += 1;
+            done += 1;
+            let mut settled = false;
+            if self.hydro % s.sample_interval_steps == 0 {
+                let sl = self.confine(sim, s)?;
+                let ok = [sl, sim.walls[bottom].stress(), sim.walls[top].stress()]
+                    .iter()
+                    .all(|&st| (st - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0));
+                settled = ok && sim.unbalanced_force_ratio() < 1e-3;
+            }
+            if settled {
+                self.begin_axial(sim);
+            } else if self.hydro >= s.hydrostatic_max_steps {
+                let sl = self.confine(sim, s)?;
+                return Err(GtmError::invalid(
+                    "triaxial.hydrostatic_max_steps",
+                    s.hydrostatic_max_steps,
+                    format!(
+                        "the hydrostatic stage did not reach {:e} Pa within this many steps (lateral, bottom and top stresses {:e}, {:e}, {:e} Pa)",
+                        s3,
+                        sl,
+                        sim.walls[bottom].stress(),
+                        sim.walls[top].stress()
+                    ),
+                ));
             }
         }
-        if hydro >= s.hydrostatic_max_steps {
-            let sl = confine(sim, lateral)?;
-            return Err(GtmError::invalid(
-                "triaxial.hydrostatic_max_steps",
-                s.hydrostatic_max_steps,
-                format!(
-                    "the hydrostatic stage did not reach {:e} Pa within this many steps (lateral, bottom and top stresses {:e}, {:e}, {:e} Pa)",
-                    s3,
-                    sl,
-                    sim.walls[bottom].stress(),
-                    sim.walls[top].stress()
-                ),
-            ));
+        // Axial stage.
+        while self.stop.is_none() && done < budget {
+            let Some(steps) = self.axial.as_ref().map(|a| a.steps) else {
+                break;
+            };
+            if steps >= s.max_steps {
+                self.stop = Some(StopReason::MaxSteps);
+                break;
+            }
+            let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
+            sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
+            sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
+            sim.step()?;
+            done += 1;
+            let steps = steps + 1;
+            if steps % s.sample_interval_steps != 0 {
+                if let Some(a) = self.axial.as_mut() {
+                    a.steps = steps;
+                }
+                continue;
+            }
+            let h = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
+            let rw = self.radius(sim);
+            let area = std::f64::consts::PI * rw * rw;
+            let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
+            let sigma1 = f / area;
+            let (ga, gl) = self.gauges.read(&sim.particles);
+            let conf = self.confine(sim, s)?;
+            let Some(a) = self.axial.as_mut() else {
+                break;
+            };
+            a.steps = steps;
+            a.ea.push((a.h0 - h) / a.h0);
+            a.el.push(match self.lateral {
+                Lateral::Wall(_) => -(rw - a.rw0) / a.rw0,
+                Lateral::Membrane(_) => gl,
+            });
+            a.gauge_ea.push(ga);
+            a.gauge_el.push(gl);
+            a.s1.push(sigma1);
+            a.q.push(sigma1 - s3);
+            a.cc.push(sim.breaks.total() - a.breaks0);
+            a.conf.push(conf);
+            a.times.push(sim.time);
+            a.sample_step.push(sim.step);
+            a.means.push(sim.force_means());
+            progress(steps, sigma1 - s3);
+            if a.cc.last().is_some_and(|&c| c > 0) && post_peak_below(&a.q, s.stop_fraction) {
+                self.stop = Some(StopReason::PostPeak);
+            }
         }
+        if let Some(a) = &self.axial {
+            if self.stop.is_none() && a.steps >= s.max_steps {
+                self.stop = Some(StopReason::MaxSteps);
+            }
+        }
+        Ok(self.stop.is_some())
     }
-    // Axial stage.
-    sim.walls[bottom].motion = WallMotion::Velocity {
-        velocity_m_s: Vec3::ZERO,
-    };
-    sim.walls[top].motion = WallMotion::Velocity {
-        velocity_m_s: Vec3::ZERO,
-    };
-    // Radius that carries σ1, and the lateral strain.
-    let radius_of = |sim: &Simulation, lateral: &Lateral| match lateral {
-        Lateral::Wall(w) => match sim.walls[*w].shape {
-            WallShape::CylinderInside { radius, .. } => radius,
-            _ => 0.0,
-        },
-        Lateral::Membrane(m) => m.radius(&sim.particles),
-    };
-    let h0 = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
-    let rw0 = radius_of(sim, lateral);
-    gauges.zero(&sim.particles);
-    let (mut gauge_ea, mut gauge_el) = (Vec::new(), Vec::new());
-    let breaks0 = sim.breaks.total();
-    let (mut ea, mut el, mut s1, mut cc, mut conf, mut means) = (
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-        Vec::new(),
-    );
-    let mut q = Vec::new();
-    let (mut times, mut sample_step) = (Vec::new(), Vec::new());
-    let mut stop = StopReason::MaxSteps;
-    let mut steps = 0u64;
-    while steps < s.max_steps {
-        let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
-        sim.walls[bottom].velocity = Vec3::new(0.0, 0.0, v);
-        sim.walls[top].velocity = Vec3::new(0.0, 0.0, -v);
-        sim.step()?;
-        steps += 1;
-        if steps % s.sample_interval_steps != 0 {
-            continue;
+
+    /// The hydrostatic stage has settled: hold the platens and zero the axial-stage gauges.
+    fn begin_axial(&mut self, sim: &mut Simulation) {
+        for w in [self.bottom, self.top] {
+            sim.walls[w].motion = WallMotion::Velocity {
+                velocity_m_s: Vec3::ZERO,
+            };
         }
-        let h = plane_z(&sim.walls[top]) - plane_z(&sim.walls[bottom]);
-        let rw = radius_of(sim, lateral);
-        let area = std::f64::consts::PI * rw * rw;
-        let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
-        let sigma1 = f / area;
-        ea.push((h0 - h) / h0);
-        let (ga, gl) = gauges.read(&sim.particles);
-        el.push(match lateral {
-            Lateral::Wall(_) => -(rw - rw0) / rw0,
-            Lateral::Membrane(_) => gl,
+        let h0 = plane_z(&sim.walls[self.top]) - plane_z(&sim.walls[self.bottom]);
+        let rw0 = self.radius(sim);
+        self.gauges.zero(&sim.particles);
+        self.axial = Some(AxialStage {
+            h0,
+            rw0,
+            breaks0: sim.breaks.total(),
+            ea: Vec::new(),
+            el: Vec::new(),
+            s1: Vec::new(),
+            q: Vec::new(),
+            cc: Vec::new(),
+            conf: Vec::new(),
+            means: Vec::new(),
+            times: Vec::new(),
+            sample_step: Vec::new(),
+            gauge_ea: Vec::new(),
+            gauge_el: Vec::new(),
+            steps: 0,
         });
-        gauge_ea.push(ga);
-        gauge_el.push(gl);
-        s1.push(sigma1);
-        q.push(sigma1 - s3);
-        cc.push(sim.breaks.total() - breaks0);
-        conf.push(confine(sim, lateral)?);
-        times.push(sim.time);
-        sample_step.push(sim.step);
-        means.push(sim.force_means());
-        progress(steps, sigma1 - s3);
-        if cc.last().is_some_and(|&c| c > 0) && post_peak_below(&q, s.stop_fraction) {
-            stop = StopReason::PostPeak;
-            break;
-        }
     }
-    let err = conf
-        .iter()
-        .map(|c| (c - s3).abs() / s3.max(1.0))
-        .fold(0.0, Real::max);
-    let gauge_curve = TestCurve::new(gauge_ea, gauge_el, s1.clone(), s3, cc.clone())?;
-    let curve = TestCurve::new(ea, el, s1, s3, cc)?;
-    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
-    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
-    Ok(TriaxialResult {
-        curve,
-        gauge_curve,
-        confinement_pa: conf,
-        time_s: times,
-        force_means: means,
-        sample_step,
-        confinement_max_error: err,
-        confinement: s.confinement,
-        hydrostatic_steps: hydro,
-        hydrostatic_breaks: breaks0 - breaks_start,
-        steps,
-        quasi_static: qs,
-        stop,
-    })
+
+    /// The result of the test, with the settings `s` it was run with.
+    ///
+    /// # Errors
+    /// The axial stage has not started, or has no sample yet.
+    pub fn finish(self, s: &TriaxialSettings) -> Result<TriaxialResult> {
+        let s3 = s.confining_stress_pa;
+        let Some(a) = self.axial else {
+            return Err(GtmError::invalid(
+                "triaxial",
+                self.hydro,
+                "the test ended in its hydrostatic stage: there is no axial curve",
+            ));
+        };
+        let err = a
+            .conf
+            .iter()
+            .map(|c| (c - s3).abs() / s3.max(1.0))
+            .fold(0.0, Real::max);
+        let gauge_curve = TestCurve::new(a.gauge_ea, a.gauge_el, a.s1.clone(), s3, a.cc.clone())?;
+        let curve = TestCurve::new(a.ea, a.el, a.s1, s3, a.cc)?;
+        let (fu, fc): (Vec<Real>, Vec<Real>) = a.means.iter().copied().unzip();
+        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        Ok(TriaxialResult {
+            curve,
+            gauge_curve,
+            confinement_pa: a.conf,
+            time_s: a.times,
+            force_means: a.means,
+            sample_step: a.sample_step,
+            confinement_max_error: err,
+            confinement: s.confinement,
+            hydrostatic_steps: self.hydro,
+            hydrostatic_breaks: a.breaks0 - self.breaks_start,
+            steps: a.steps,
+            quasi_static: qs,
+            stop: self.stop.unwrap_or(StopReason::MaxSteps),
+        })
+    }
 }

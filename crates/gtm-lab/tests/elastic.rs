@@ -58,7 +58,7 @@ fn uniaxial_and_low_confinement_triaxial_give_the_same_elastic_constants() {
 /// With an installation gap of a tenth of the smallest radius every neighbour is bonded and no
 /// contact opens or closes: the specimen is linear, and the membrane triaxial must give the
 /// uniaxial constants back to rounding of the measurement. Measured (seed 5): E −0.00 %, nu
-/// +0.23 %; gauges E −0.00 %, nu +0.33 % (the example `elastic_consistency` runs other seeds).
+/// +0.34 %; gauges E −0.00 %, nu +0.34 % (the example `elastic_consistency` runs other seeds).
 #[test]
 fn on_a_linear_specimen_the_membrane_triaxial_gives_the_uniaxial_constants() {
     let sim = unbreakable_cylinder(5, 0.1 * R_MIN);

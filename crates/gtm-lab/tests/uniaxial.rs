@@ -10,7 +10,8 @@ use gtm_lab::{
     TensionSettings,
 };
 use gtm_lab::{
-    run_brazilian, run_triaxial, BrazilianSettings, Confinement, DiscAxis, TriaxialSettings,
+    run_brazilian, run_triaxial, BrazilianSettings, Confinement, DiscAxis, TriaxialRun,
+    TriaxialSettings,
 };
 use gtm_lab::{StressBasis, UniaxialRun, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
@@ -114,6 +115,51 @@ fn a_uniaxial_test_resumed_from_a_checkpoint_gives_the_same_result() {
     assert_eq!(resumed.sample_step, whole.sample_step);
     assert_eq!(a.cracks.len(), b.cracks.len());
     assert_eq!(a.particles.pos, b.particles.pos);
+}
+
+/// A membrane triaxial test checkpointed in its hydrostatic stage and again in its axial stage
+/// and resumed gives the uninterrupted result bit for bit.
+#[test]
+fn a_triaxial_test_resumed_from_checkpoints_gives_the_same_result() {
+    let settings = TriaxialSettings {
+        confining_stress_pa: 2e6,
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        wall_modulus_pa: 20e9,
+        confinement: Confinement::Membrane,
+        ..Default::default()
+    };
+    let mut a = specimen();
+    let whole = run_triaxial(&mut a, &settings, |_, _| {}).unwrap();
+    let mut b = specimen();
+    let mut run = TriaxialRun::start(&mut b, &settings).unwrap();
+    for budget in [whole.hydrostatic_steps / 2, whole.steps / 2] {
+        assert!(!run
+            .advance(&mut b, &settings, budget, &mut |_, _| {})
+            .unwrap());
+        let (sim_bytes, run_bytes) = (b.checkpoint().unwrap(), bincode::serialize(&run).unwrap());
+        b = Simulation::from_checkpoint(&sim_bytes).unwrap();
+        run = bincode::deserialize(&run_bytes).unwrap();
+    }
+    while !run
+        .advance(&mut b, &settings, 1000, &mut |_, _| {})
+        .unwrap()
+    {}
+    run.release(&mut b);
+    let resumed = run.finish(&settings).unwrap();
+    assert_eq!(resumed.hydrostatic_steps, whole.hydrostatic_steps);
+    assert_eq!(resumed.steps, whole.steps);
+    assert_eq!(resumed.stop, whole.stop);
+    assert!(resumed.curve == whole.curve, "the curves differ");
+    assert!(
+        resumed.gauge_curve == whole.gauge_curve,
+        "the gauge curves differ"
+    );
+    assert_eq!(resumed.confinement_pa, whole.confinement_pa);
+    assert_eq!(a.particles.pos, b.particles.pos);
+    assert!(b.particles.external_force.iter().all(|f| *f == Vec3::ZERO));
 }
 
 #[test]

@@ -20,10 +20,11 @@
 //! | `cracks.png` | crack counts per category against the axial strain (displacement) |
 //! | `run.ron` | the [`RunRecord`]: gtm version, rock (resolved, SI), specimen spec and seed, cache key, protocol settings, simulation settings, analysis options, threads |
 //!
-//! A uniaxial test also writes a checkpoint, `<run dir>.checkpoint.bin` beside the run
-//! directory, every [`Checkpointing::interval_s`] of wall time, and removes it once the run
+//! A uniaxial or triaxial test also writes a checkpoint, `<run dir>.checkpoint.bin` beside the
+//! run directory, every [`Checkpointing::interval_s`] of wall time, and removes it once the run
 //! directory is in place; [`Checkpointing::resume`] goes on from it (`gtm ucs --resume`) with
-//! the result of an uninterrupted run. The other protocols (shorter) are not checkpointed.
+//! the result of an uninterrupted run. Direct tension and Brazilian tests (shorter) are not
+//! checkpointed.
 //!
 //! A specimen directory ([`run_specimen_job`]) holds `specimen_stats.json`, `specimen.vtu`
 //! (particles with mineral and grain), `contacts.vtu` (bonded contacts at their contact points
@@ -56,9 +57,9 @@ use std::time::Instant;
 
 use gtm_core::{GtmError, Real, Result};
 use gtm_lab::{
-    run_brazilian, run_direct_tension, run_triaxial, BrazilianResult, BrazilianSettings, DiscAxis,
-    EnvelopePoint, EnvelopeReport, ReportContext, ReportOptions, TensionResult, TensionSettings,
-    TestReport, TriaxialResult, TriaxialSettings, UniaxialResult, UniaxialRun, UniaxialSettings,
+    run_brazilian, run_direct_tension, BrazilianResult, BrazilianSettings, DiscAxis, EnvelopePoint,
+    EnvelopeReport, ReportContext, ReportOptions, TensionResult, TensionSettings, TestReport,
+    TriaxialResult, TriaxialRun, TriaxialSettings, UniaxialResult, UniaxialRun, UniaxialSettings,
 };
 use gtm_sim::{SimSettings, Simulation};
 use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
@@ -164,13 +165,13 @@ pub struct LabJob {
     pub options: ReportOptions,
     /// Crack-disc frames written along the run (at least 1: the final one).
     pub crack_frames: usize,
-    /// Checkpoints of uniaxial tests ([`Checkpointing`]; `None`: never).
+    /// Checkpoints of uniaxial and triaxial tests ([`Checkpointing`]; `None`: never).
     pub checkpointing: Option<Checkpointing>,
 }
 
 impl LabJob {
     /// A job with the default analysis, the cache off, 10 crack frames and checkpoints of
-    /// uniaxial tests every 10 minutes (no resume).
+    /// uniaxial and triaxial tests every 10 minutes (no resume).
     pub fn new(
         rock: Rock,
         rock_source: impl Into<String>,
@@ -311,9 +312,9 @@ pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
 /// `sim_settings` are filled in). This is the core of the test jobs, usable with any bonded
 /// specimen (for example one built by hand in a test).
 ///
-/// A uniaxial test is checkpointed as `checkpointing` says ([`Checkpointing`]; `None`: never) to
-/// [`checkpoint_path`]`(dir)`, and resumed from there when asked; the other protocols run
-/// without checkpoints.
+/// A uniaxial or triaxial test is checkpointed as `checkpointing` says ([`Checkpointing`];
+/// `None`: never) to [`checkpoint_path`]`(dir)`, and resumed from there when asked; direct
+/// tension and Brazilian tests (shorter) run without checkpoints.
 ///
 /// # Errors
 /// Those of the protocol (invalid settings name the field), [`GtmError::InvalidInput`] naming
@@ -351,7 +352,8 @@ pub fn run_test_in_dir(
     let mut contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
     let mut elapsed_before = 0.0;
     let mut resumed_run = None;
-    if let (Some(c), Protocol::Uniaxial(_)) = (checkpointing, protocol) {
+    let checkpointed = matches!(protocol, Protocol::Uniaxial(_) | Protocol::Triaxial(_));
+    if let (Some(c), true) = (checkpointing, checkpointed) {
         if c.resume && ck_path.is_file() {
             let (ck, restored) = checkpoint::read(&ck_path, &inputs)?;
             sim = restored;
@@ -368,6 +370,18 @@ pub fn run_test_in_dir(
         max_steps: protocol.max_steps(),
     });
     let clock = Instant::now();
+    let mut saver = checkpoint::Saver {
+        path: ck_path.clone(),
+        inputs,
+        interval_s: checkpointing.map_or(Real::INFINITY, |c| c.interval_s),
+        last: Instant::now(),
+        cracks0,
+        initial: initial.clone(),
+        t_start,
+        contacts,
+        elapsed_before,
+        clock,
+    };
     let mut peak = Real::NEG_INFINITY;
     let mut on_sample = |step: u64, value: Real, scale: Real| {
         let v = value / scale;
@@ -378,36 +392,31 @@ pub fn run_test_in_dir(
             peak,
         });
     };
+    // Steps between two looks at the checkpoint clock.
+    const CHUNK: u64 = 1000;
     let outcome = match protocol {
         Protocol::Uniaxial(s) => {
             let mut run = match resumed_run {
-                Some(r) => r,
-                None => UniaxialRun::start(&mut sim, s)?,
+                Some(checkpoint::RunState::Uniaxial(r)) => r,
+                _ => UniaxialRun::start(&mut sim, s)?,
             };
-            let mut last = Instant::now();
             let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, 1000, &mut sample)? {
-                if let Some(c) = checkpointing {
-                    if last.elapsed().as_secs_f64() >= c.interval_s {
-                        let ck = checkpoint::UniaxialCheckpoint {
-                            inputs: inputs.clone(),
-                            sim: sim.checkpoint()?,
-                            run: run.clone(),
-                            cracks0,
-                            initial: initial.clone(),
-                            t_start,
-                            contacts,
-                            elapsed_s: elapsed_before + clock.elapsed().as_secs_f64(),
-                        };
-                        checkpoint::write(&ck_path, &ck)?;
-                        last = Instant::now();
-                    }
-                }
+            while !run.advance(&mut sim, CHUNK, &mut sample)? {
+                saver.maybe_save(&sim, || checkpoint::RunState::Uniaxial(run.clone()))?;
             }
             Outcome::Uniaxial(run.finish()?)
         }
         Protocol::Triaxial(s) => {
-            Outcome::Triaxial(run_triaxial(&mut sim, s, |k, v| on_sample(k, v, 1e6))?)
+            let mut run = match resumed_run {
+                Some(checkpoint::RunState::Triaxial(r)) => r,
+                _ => TriaxialRun::start(&mut sim, s)?,
+            };
+            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
+            while !run.advance(&mut sim, s, CHUNK, &mut sample)? {
+                saver.maybe_save(&sim, || checkpoint::RunState::Triaxial(run.clone()))?;
+            }
+            run.release(&mut sim);
+            Outcome::Triaxial(run.finish(s)?)
         }
         Protocol::DirectTension(s) => Outcome::Tension(run_direct_tension(&mut sim, s, |k, v| {
             on_sample(k, v, 1e6)
