@@ -173,10 +173,10 @@ pub struct Loading {
     /// Crack-disc VTU frames along the run (the last one holds every crack)
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub crack_frames: usize,
-    /// Uniaxial and triaxial tests (gtm ucs, gtm triaxial, gtm envelope): wall time between two checkpoints, written to <run dir>.checkpoint.bin beside each run directory and removed when the test is done; 0 turns them off
+    /// Wall time between two checkpoints of a test, written to <run dir>.checkpoint.bin beside each run directory and removed when the test is done; 0 turns them off
     #[arg(long, value_name = "S", default_value_t = 600.0, value_parser = non_negative_arg, allow_hyphen_values = true)]
     pub checkpoint_interval_s: f64,
-    /// Uniaxial and triaxial tests: go on from the checkpoint of a run that was stopped (the inputs must be the same), with the result of an uninterrupted run
+    /// Go on from the checkpoint of a test that was stopped (the inputs must be the same), with the result of an uninterrupted run
     #[arg(long)]
     pub resume: bool,
 }

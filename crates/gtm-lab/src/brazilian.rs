@@ -105,100 +105,182 @@ pub struct BrazilianResult {
 }
 
 /// Run a Brazilian test on the disc in `sim` (axis and loading direction from
-/// `s.disc_axis`). `progress(step, force_n)` is called at every sample.
+/// `s.disc_axis`). `progress(step, force_n)` is called at every sample. The same as
+/// [`BrazilianRun::start`], [`BrazilianRun::advance`] to the end and [`BrazilianRun::finish`].
 pub fn run_brazilian(
     sim: &mut Simulation,
     s: &BrazilianSettings,
     mut progress: impl FnMut(u64, Real),
 ) -> Result<BrazilianResult> {
-    require_positive("brazilian.platen_speed_m_s", s.platen_speed_m_s)?;
-    require_range("brazilian.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
-    require_positive("brazilian.platen_modulus_pa", s.platen_modulus_pa)?;
-    if s.sample_interval_steps == 0 {
-        return Err(GtmError::invalid(
-            "brazilian.sample_interval_steps",
-            0,
-            "must be at least 1",
-        ));
-    }
-    let p = &sim.particles;
-    let n = p.len();
-    let (mut lo, mut hi) = (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY));
-    for i in 0..n {
-        lo = lo.min(p.pos[i] - Vec3::splat(p.radius[i]));
-        hi = hi.max(p.pos[i] + Vec3::splat(p.radius[i]));
-    }
-    let (axis, load) = s.disc_axis.directions();
-    let diameter = (hi - lo).dot(load);
-    let thickness = (hi - lo).dot(axis);
-    let c = 0.5 * (lo + hi);
-    let pm = frictionless_wall(s.platen_modulus_pa);
-    // Platens through the centre's projection on the two faces normal to the loading direction:
-    // (c.x, c.y, lo.z) with normal +z and (c.x, c.y, hi.z) with normal −z for a disc about x.
-    let on_face = |face: Vec3| match s.disc_axis {
-        DiscAxis::X => Vec3::new(c.x, c.y, face.z),
-        DiscAxis::Z => Vec3::new(face.x, c.y, c.z),
-    };
-    let bottom = sim.walls.len();
-    let top = bottom + 1;
-    for (name, point, normal) in [
-        ("platen_bottom", on_face(lo), load),
-        ("platen_top", on_face(hi), -load),
-    ] {
-        sim.walls.push(Wall::new(
-            name,
-            WallShape::Plane { point, normal },
-            WallMotion::Fixed,
-            pm,
-        ));
-    }
-    sim.invalidate();
-    let breaks0 = sim.breaks.total();
-    let (mut disp, mut force, mut cracks, mut means) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let (mut times, mut sample_step) = (Vec::new(), Vec::new());
-    let mut travel = 0.0;
-    let mut stop = StopReason::MaxSteps;
-    let mut steps = 0u64;
-    while steps < s.max_steps {
-        let v = ramped_speed(steps, s.ramp_steps, s.platen_speed_m_s);
-        sim.walls[bottom].velocity = load * v;
-        sim.walls[top].velocity = load * -v;
-        sim.step()?;
-        travel += 2.0 * v * sim.dt;
-        steps += 1;
-        if steps % s.sample_interval_steps != 0 {
-            continue;
+    let mut run = BrazilianRun::start(sim, s)?;
+    while !run.advance(sim, u64::MAX, &mut progress)? {}
+    run.finish()
+}
+
+/// A Brazilian test in progress: everything the protocol keeps between two steps, serialisable
+/// so that a test can be checkpointed with its [`Simulation`] and resumed with the result of an
+/// uninterrupted one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BrazilianRun {
+    settings: BrazilianSettings,
+    bottom: usize,
+    top: usize,
+    load: Vec3,
+    diameter: Real,
+    thickness: Real,
+    breaks0: u64,
+    disp: Vec<Real>,
+    force: Vec<Real>,
+    cracks: Vec<u64>,
+    times: Vec<Real>,
+    sample_step: Vec<u64>,
+    means: Vec<(Real, Real)>,
+    travel: Real,
+    steps: u64,
+    stop: Option<StopReason>,
+}
+
+impl BrazilianRun {
+    /// Check the settings, measure the disc and place the platens (see [`run_brazilian`]).
+    ///
+    /// # Errors
+    /// Invalid settings (named).
+    pub fn start(sim: &mut Simulation, s: &BrazilianSettings) -> Result<Self> {
+        require_positive("brazilian.platen_speed_m_s", s.platen_speed_m_s)?;
+        require_range("brazilian.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
+        require_positive("brazilian.platen_modulus_pa", s.platen_modulus_pa)?;
+        if s.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "brazilian.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
         }
-        let f =
-            0.5 * (sim.walls[bottom].force.dot(load).abs() + sim.walls[top].force.dot(load).abs());
-        disp.push(travel);
-        force.push(f);
-        cracks.push(sim.breaks.total() - breaks0);
-        times.push(sim.time);
-        sample_step.push(sim.step);
-        means.push(sim.force_means());
-        progress(steps, f);
-        if cracks.last().is_some_and(|&k| k > 0) && post_peak_below(&force, s.stop_fraction) {
-            stop = StopReason::PostPeak;
-            break;
+        let p = &sim.particles;
+        let n = p.len();
+        let (mut lo, mut hi) = (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY));
+        for i in 0..n {
+            lo = lo.min(p.pos[i] - Vec3::splat(p.radius[i]));
+            hi = hi.max(p.pos[i] + Vec3::splat(p.radius[i]));
         }
+        let (axis, load) = s.disc_axis.directions();
+        let diameter = (hi - lo).dot(load);
+        let thickness = (hi - lo).dot(axis);
+        let c = 0.5 * (lo + hi);
+        let pm = frictionless_wall(s.platen_modulus_pa);
+        // Platens through the centre's projection on the two faces normal to the loading
+        // direction: (c.x, c.y, lo.z) with normal +z and (c.x, c.y, hi.z) with normal −z for a
+        // disc about x.
+        let on_face = |face: Vec3| match s.disc_axis {
+            DiscAxis::X => Vec3::new(c.x, c.y, face.z),
+            DiscAxis::Z => Vec3::new(face.x, c.y, c.z),
+        };
+        let bottom = sim.walls.len();
+        let top = bottom + 1;
+        for (name, point, normal) in [
+            ("platen_bottom", on_face(lo), load),
+            ("platen_top", on_face(hi), -load),
+        ] {
+            sim.walls.push(Wall::new(
+                name,
+                WallShape::Plane { point, normal },
+                WallMotion::Fixed,
+                pm,
+            ));
+        }
+        sim.invalidate();
+        Ok(BrazilianRun {
+            settings: *s,
+            bottom,
+            top,
+            load,
+            diameter,
+            thickness,
+            breaks0: sim.breaks.total(),
+            disp: Vec::new(),
+            force: Vec::new(),
+            cracks: Vec::new(),
+            times: Vec::new(),
+            sample_step: Vec::new(),
+            means: Vec::new(),
+            travel: 0.0,
+            steps: 0,
+            stop: None,
+        })
     }
-    let fmax = force.iter().copied().fold(0.0, Real::max);
-    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
-    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
-    Ok(BrazilianResult {
-        displacement_m: disp,
-        force_n: force,
-        crack_count: cracks,
-        time_s: times,
-        force_means: means,
-        sample_step,
-        tensile_strength_pa: 2.0 * fmax / (std::f64::consts::PI * diameter * thickness),
-        diameter_m: diameter,
-        thickness_m: thickness,
-        quasi_static: qs,
-        steps,
-        stop,
-    })
+
+    /// Run at most `budget` more steps; returns whether the test has ended (post-peak stop or
+    /// `max_steps`).
+    ///
+    /// # Errors
+    /// Those of [`Simulation::step`].
+    pub fn advance(
+        &mut self,
+        sim: &mut Simulation,
+        budget: u64,
+        progress: &mut impl FnMut(u64, Real),
+    ) -> Result<bool> {
+        let s = self.settings;
+        let (bottom, top, load) = (self.bottom, self.top, self.load);
+        let mut done = 0u64;
+        while self.stop.is_none() && done < budget {
+            if self.steps >= s.max_steps {
+                self.stop = Some(StopReason::MaxSteps);
+                break;
+            }
+            let v = ramped_speed(self.steps, s.ramp_steps, s.platen_speed_m_s);
+            sim.walls[bottom].velocity = load * v;
+            sim.walls[top].velocity = load * -v;
+            sim.step()?;
+            self.travel += 2.0 * v * sim.dt;
+            self.steps += 1;
+            done += 1;
+            if self.steps % s.sample_interval_steps != 0 {
+                continue;
+            }
+            let f = 0.5
+                * (sim.walls[bottom].force.dot(load).abs() + sim.walls[top].force.dot(load).abs());
+            self.disp.push(self.travel);
+            self.force.push(f);
+            self.cracks.push(sim.breaks.total() - self.breaks0);
+            self.times.push(sim.time);
+            self.sample_step.push(sim.step);
+            self.means.push(sim.force_means());
+            progress(self.steps, f);
+            if self.cracks.last().is_some_and(|&k| k > 0)
+                && post_peak_below(&self.force, s.stop_fraction)
+            {
+                self.stop = Some(StopReason::PostPeak);
+            }
+        }
+        if self.stop.is_none() && self.steps >= s.max_steps {
+            self.stop = Some(StopReason::MaxSteps);
+        }
+        Ok(self.stop.is_some())
+    }
+
+    /// The result of the test (of the steps run so far, if it has not ended).
+    ///
+    /// # Errors
+    /// Those of [`quasi_static`].
+    pub fn finish(self) -> Result<BrazilianResult> {
+        let fmax = self.force.iter().copied().fold(0.0, Real::max);
+        let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
+        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        Ok(BrazilianResult {
+            displacement_m: self.disp,
+            force_n: self.force,
+            crack_count: self.cracks,
+            time_s: self.times,
+            force_means: self.means,
+            sample_step: self.sample_step,
+            tensile_strength_pa: 2.0 * fmax
+                / (std::f64::consts::PI * self.diameter * self.thickness),
+            diameter_m: self.diameter,
+            thickness_m: self.thickness,
+            quasi_static: qs,
+            steps: self.steps,
+            stop: self.stop.unwrap_or(StopReason::MaxSteps),
+        })
+    }
 }

@@ -64,7 +64,7 @@ pub use analysis::{
     DEFAULT_CVS_TOLERANCE, DEFAULT_QUASI_STATIC_LIMIT, DEFAULT_SECANT_TOLERANCE,
     DEFAULT_STOP_FRACTION,
 };
-pub use brazilian::{run_brazilian, BrazilianResult, BrazilianSettings, DiscAxis};
+pub use brazilian::{run_brazilian, BrazilianResult, BrazilianRun, BrazilianSettings, DiscAxis};
 pub use cracks::{
     counts_until, crack_count_at_steps, CrackCategory, CrackClock, CrackCounts, ModeCounts,
 };
@@ -78,6 +78,6 @@ pub use report::{
     EnvelopePoint, EnvelopeReport, HbFitReport, LinearFitReport, ReportContext, ReportOptions,
     TestKind, TestReport, ThresholdReport, PRE_PEAK_FROM_FRACTION,
 };
-pub use tension::{run_direct_tension, TensionResult, TensionSettings};
+pub use tension::{run_direct_tension, TensionResult, TensionRun, TensionSettings};
 pub use triaxial::{run_triaxial, Confinement, TriaxialResult, TriaxialRun, TriaxialSettings};
 pub use uniaxial::{run_uniaxial, StopReason, UniaxialResult, UniaxialRun, UniaxialSettings};

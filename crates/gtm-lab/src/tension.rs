@@ -85,101 +85,179 @@ pub struct TensionResult {
 
 /// Run a direct tension test along z on the specimen in `sim` (a cylinder about the z axis).
 /// `progress(step, stress_pa)` is called at every sample.
+/// The same as [`TensionRun::start`], [`TensionRun::advance`] to the end and
+/// [`TensionRun::finish`].
 pub fn run_direct_tension(
     sim: &mut Simulation,
     s: &TensionSettings,
     mut progress: impl FnMut(u64, Real),
 ) -> Result<TensionResult> {
-    require_positive("tension.grip_thickness_m", s.grip_thickness_m)?;
-    require_positive("tension.grip_speed_m_s", s.grip_speed_m_s)?;
-    require_range("tension.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
-    if s.sample_interval_steps == 0 {
-        return Err(GtmError::invalid(
-            "tension.sample_interval_steps",
-            0,
-            "must be at least 1",
-        ));
-    }
-    let p = &sim.particles;
-    let n = p.len();
-    let ext = CylinderExtent::of(p);
-    let (zmin, zmax, rho_max) = (ext.z_min, ext.z_max, ext.radius);
-    if 2.0 * s.grip_thickness_m >= zmax - zmin {
-        return Err(GtmError::invalid(
-            "tension.grip_thickness_m",
-            s.grip_thickness_m,
-            format!(
-                "two grips must leave a free length: the specimen is {:e} m long",
-                zmax - zmin
-            ),
-        ));
-    }
-    let bottom: Vec<usize> = (0..n)
-        .filter(|&i| p.pos[i].z < zmin + s.grip_thickness_m)
-        .collect();
-    let top: Vec<usize> = (0..n)
-        .filter(|&i| p.pos[i].z > zmax - s.grip_thickness_m)
-        .collect();
-    let l0 = (zmax - s.grip_thickness_m) - (zmin + s.grip_thickness_m);
-    let area = std::f64::consts::PI * rho_max * rho_max;
-    for &i in bottom.iter().chain(top.iter()) {
-        sim.particles.motion[i] = Motion::Prescribed;
-        sim.particles.vel[i] = Vec3::ZERO;
-        sim.particles.omega[i] = Vec3::ZERO;
-    }
-    let breaks0 = sim.breaks.total();
-    let (mut strain, mut stress, mut cracks, mut means) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let (mut times, mut sample_step) = (Vec::new(), Vec::new());
-    let mut opening = 0.0;
-    let mut stop = StopReason::MaxSteps;
-    let mut steps = 0u64;
-    while steps < s.max_steps {
-        let v = ramped_speed(steps, s.ramp_steps, s.grip_speed_m_s);
-        for &i in &bottom {
-            sim.particles.vel[i] = Vec3::new(0.0, 0.0, -v);
+    let mut run = TensionRun::start(sim, s)?;
+    while !run.advance(sim, u64::MAX, &mut progress)? {}
+    run.finish()
+}
+
+/// A direct tension test in progress: everything the protocol keeps between two steps,
+/// serialisable so that a test can be checkpointed with its [`Simulation`] and resumed with the
+/// result of an uninterrupted one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TensionRun {
+    settings: TensionSettings,
+    bottom: Vec<usize>,
+    top: Vec<usize>,
+    l0: Real,
+    area: Real,
+    breaks0: u64,
+    strain: Vec<Real>,
+    stress: Vec<Real>,
+    cracks: Vec<u64>,
+    times: Vec<Real>,
+    sample_step: Vec<u64>,
+    means: Vec<(Real, Real)>,
+    opening: Real,
+    steps: u64,
+    stop: Option<StopReason>,
+}
+
+impl TensionRun {
+    /// Check the settings and take hold of the grip layers (see [`run_direct_tension`]).
+    ///
+    /// # Errors
+    /// Invalid settings (named), grips that leave no free length.
+    pub fn start(sim: &mut Simulation, s: &TensionSettings) -> Result<Self> {
+        require_positive("tension.grip_thickness_m", s.grip_thickness_m)?;
+        require_positive("tension.grip_speed_m_s", s.grip_speed_m_s)?;
+        require_range("tension.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
+        if s.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "tension.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
         }
-        for &i in &top {
-            sim.particles.vel[i] = Vec3::new(0.0, 0.0, v);
+        let p = &sim.particles;
+        let n = p.len();
+        let ext = CylinderExtent::of(p);
+        let (zmin, zmax, rho_max) = (ext.z_min, ext.z_max, ext.radius);
+        if 2.0 * s.grip_thickness_m >= zmax - zmin {
+            return Err(GtmError::invalid(
+                "tension.grip_thickness_m",
+                s.grip_thickness_m,
+                format!(
+                    "two grips must leave a free length: the specimen is {:e} m long",
+                    zmax - zmin
+                ),
+            ));
         }
-        sim.step()?;
-        opening += 2.0 * v * sim.dt;
-        steps += 1;
-        if steps % s.sample_interval_steps != 0 {
-            continue;
+        let bottom: Vec<usize> = (0..n)
+            .filter(|&i| p.pos[i].z < zmin + s.grip_thickness_m)
+            .collect();
+        let top: Vec<usize> = (0..n)
+            .filter(|&i| p.pos[i].z > zmax - s.grip_thickness_m)
+            .collect();
+        let l0 = (zmax - s.grip_thickness_m) - (zmin + s.grip_thickness_m);
+        let area = std::f64::consts::PI * rho_max * rho_max;
+        for &i in bottom.iter().chain(top.iter()) {
+            sim.particles.motion[i] = Motion::Prescribed;
+            sim.particles.vel[i] = Vec3::ZERO;
+            sim.particles.omega[i] = Vec3::ZERO;
         }
-        let pp = &sim.particles;
-        let f_bottom: Real = bottom.iter().map(|&i| pp.force[i].z).sum();
-        let f_top: Real = top.iter().map(|&i| pp.force[i].z).sum();
-        let sigma = 0.5 * (f_bottom - f_top) / area;
-        strain.push(opening / l0);
-        stress.push(sigma);
-        cracks.push(sim.breaks.total() - breaks0);
-        times.push(sim.time);
-        sample_step.push(sim.step);
-        means.push(sim.force_means());
-        progress(steps, sigma);
-        if cracks.last().is_some_and(|&c| c > 0) && post_peak_below(&stress, s.stop_fraction) {
-            stop = StopReason::PostPeak;
-            break;
-        }
+        Ok(TensionRun {
+            settings: *s,
+            bottom,
+            top,
+            l0,
+            area,
+            breaks0: sim.breaks.total(),
+            strain: Vec::new(),
+            stress: Vec::new(),
+            cracks: Vec::new(),
+            times: Vec::new(),
+            sample_step: Vec::new(),
+            means: Vec::new(),
+            opening: 0.0,
+            steps: 0,
+            stop: None,
+        })
     }
-    let (fu, fc): (Vec<Real>, Vec<Real>) = means.iter().copied().unzip();
-    let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
-    let ts = stress.iter().copied().fold(0.0, Real::max);
-    Ok(TensionResult {
-        strain,
-        stress_pa: stress,
-        crack_count: cracks,
-        time_s: times,
-        force_means: means,
-        sample_step,
-        area_m2: area,
-        free_length_m: l0,
-        tensile_strength_pa: ts,
-        quasi_static: qs,
-        steps,
-        stop,
-        grip_particles: (bottom.len(), top.len()),
-    })
+
+    /// Run at most `budget` more steps; returns whether the test has ended (post-peak stop or
+    /// `max_steps`).
+    ///
+    /// # Errors
+    /// Those of [`Simulation::step`].
+    pub fn advance(
+        &mut self,
+        sim: &mut Simulation,
+        budget: u64,
+        progress: &mut impl FnMut(u64, Real),
+    ) -> Result<bool> {
+        let s = self.settings;
+        let mut done = 0u64;
+        while self.stop.is_none() && done < budget {
+            if self.steps >= s.max_steps {
+                self.stop = Some(StopReason::MaxSteps);
+                break;
+            }
+            let v = ramped_speed(self.steps, s.ramp_steps, s.grip_speed_m_s);
+            for &i in &self.bottom {
+                sim.particles.vel[i] = Vec3::new(0.0, 0.0, -v);
+            }
+            for &i in &self.top {
+                sim.particles.vel[i] = Vec3::new(0.0, 0.0, v);
+            }
+            sim.step()?;
+            self.opening += 2.0 * v * sim.dt;
+            self.steps += 1;
+            done += 1;
+            if self.steps % s.sample_interval_steps != 0 {
+                continue;
+            }
+            let pp = &sim.particles;
+            let f_bottom: Real = self.bottom.iter().map(|&i| pp.force[i].z).sum();
+            let f_top: Real = self.top.iter().map(|&i| pp.force[i].z).sum();
+            let sigma = 0.5 * (f_bottom - f_top) / self.area;
+            self.strain.push(self.opening / self.l0);
+            self.stress.push(sigma);
+            self.cracks.push(sim.breaks.total() - self.breaks0);
+            self.times.push(sim.time);
+            self.sample_step.push(sim.step);
+            self.means.push(sim.force_means());
+            progress(self.steps, sigma);
+            if self.cracks.last().is_some_and(|&c| c > 0)
+                && post_peak_below(&self.stress, s.stop_fraction)
+            {
+                self.stop = Some(StopReason::PostPeak);
+            }
+        }
+        if self.stop.is_none() && self.steps >= s.max_steps {
+            self.stop = Some(StopReason::MaxSteps);
+        }
+        Ok(self.stop.is_some())
+    }
+
+    /// The result of the test (of the steps run so far, if it has not ended).
+    ///
+    /// # Errors
+    /// Those of [`quasi_static`].
+    pub fn finish(self) -> Result<TensionResult> {
+        let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
+        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        let ts = self.stress.iter().copied().fold(0.0, Real::max);
+        Ok(TensionResult {
+            grip_particles: (self.bottom.len(), self.top.len()),
+            strain: self.strain,
+            stress_pa: self.stress,
+            crack_count: self.cracks,
+            time_s: self.times,
+            force_means: self.means,
+            sample_step: self.sample_step,
+            area_m2: self.area,
+            free_length_m: self.l0,
+            tensile_strength_pa: ts,
+            quasi_static: qs,
+            steps: self.steps,
+            stop: self.stop.unwrap_or(StopReason::MaxSteps),
+        })
+    }
 }

@@ -10,8 +10,8 @@ use gtm_lab::{
     TensionSettings,
 };
 use gtm_lab::{
-    run_brazilian, run_triaxial, BrazilianSettings, Confinement, DiscAxis, TriaxialRun,
-    TriaxialSettings,
+    run_brazilian, run_triaxial, BrazilianRun, BrazilianSettings, Confinement, DiscAxis,
+    TensionRun, TriaxialRun, TriaxialSettings,
 };
 use gtm_lab::{StressBasis, UniaxialRun, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
@@ -160,6 +160,67 @@ fn a_triaxial_test_resumed_from_checkpoints_gives_the_same_result() {
     assert_eq!(resumed.confinement_pa, whole.confinement_pa);
     assert_eq!(a.particles.pos, b.particles.pos);
     assert!(b.particles.external_force.iter().all(|f| *f == Vec3::ZERO));
+}
+
+/// Direct tension and Brazilian tests checkpointed half-way (bincode) and resumed give the
+/// uninterrupted results bit for bit.
+#[test]
+fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() {
+    fn roundtrip<T: serde::Serialize + serde::de::DeserializeOwned>(
+        sim: Simulation,
+        run: T,
+    ) -> (Simulation, T) {
+        let b = sim.checkpoint().unwrap();
+        let r = bincode::serialize(&run).unwrap();
+        (
+            Simulation::from_checkpoint(&b).unwrap(),
+            bincode::deserialize(&r).unwrap(),
+        )
+    }
+    let t = TensionSettings {
+        grip_thickness_m: 2.0 * MM,
+        grip_speed_m_s: 0.05,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        ..Default::default()
+    };
+    let mut a = specimen();
+    let whole = run_direct_tension(&mut a, &t, |_, _| {}).unwrap();
+    let mut b = specimen();
+    let mut run = TensionRun::start(&mut b, &t).unwrap();
+    assert!(!run
+        .advance(&mut b, whole.steps / 2, &mut |_, _| {})
+        .unwrap());
+    let (mut b, mut run) = roundtrip(b, run);
+    while !run.advance(&mut b, 500, &mut |_, _| {}).unwrap() {}
+    let resumed = run.finish().unwrap();
+    assert_eq!(resumed.steps, whole.steps);
+    assert_eq!(resumed.stress_pa, whole.stress_pa);
+    assert_eq!(resumed.strain, whole.strain);
+    assert_eq!(resumed.crack_count, whole.crack_count);
+    let bz = BrazilianSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        ..Default::default()
+    };
+    let mut a = disc();
+    let whole = run_brazilian(&mut a, &bz, |_, _| {}).unwrap();
+    let mut b = disc();
+    let mut run = BrazilianRun::start(&mut b, &bz).unwrap();
+    assert!(!run
+        .advance(&mut b, whole.steps / 2, &mut |_, _| {})
+        .unwrap());
+    let (mut b, mut run) = roundtrip(b, run);
+    while !run.advance(&mut b, 500, &mut |_, _| {}).unwrap() {}
+    let resumed = run.finish().unwrap();
+    assert_eq!(resumed.steps, whole.steps);
+    assert_eq!(resumed.force_n, whole.force_n);
+    assert_eq!(resumed.tensile_strength_pa, whole.tensile_strength_pa);
+    assert_eq!(resumed.crack_count, whole.crack_count);
 }
 
 #[test]

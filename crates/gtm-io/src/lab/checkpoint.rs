@@ -1,21 +1,21 @@
-//! Checkpoints of a running uniaxial or triaxial test: a long test (a paper-size UCS takes hours) written
+//! Checkpoints of a running test: a long test (a paper-size UCS takes hours) written
 //! every [`Checkpointing::interval_s`] of wall time, atomically, to `<run dir>.checkpoint.bin`
 //! beside its run directory, and resumed from there with [`Checkpointing::resume`]
-//! (`gtm ucs|triaxial|envelope --resume`). A resumed test gives the result of an uninterrupted
-//! one, bit for bit.
+//! (`gtm ucs|triaxial|tension|brazilian|envelope --resume`). A resumed test gives the result of
+//! an uninterrupted one, bit for bit.
 //! The file is removed once the run directory is written.
 
 use std::path::{Path, PathBuf};
 
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_lab::{TriaxialRun, UniaxialRun};
+use gtm_lab::{BrazilianRun, TensionRun, TriaxialRun, UniaxialRun};
 use gtm_sim::Simulation;
 use serde::{Deserialize, Serialize};
 
 use super::RunRecord;
 use crate::atomic::write_atomic;
 
-/// When to checkpoint a uniaxial or triaxial test, and whether to resume from a checkpoint.
+/// When to checkpoint a test, and whether to resume from a checkpoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Checkpointing {
     /// Wall time between two checkpoints \[s\].
@@ -48,6 +48,8 @@ pub fn checkpoint_path(dir: &Path) -> PathBuf {
 pub(crate) enum RunState {
     Uniaxial(UniaxialRun),
     Triaxial(TriaxialRun),
+    Tension(TensionRun),
+    Brazilian(BrazilianRun),
 }
 
 /// What a checkpoint holds: the inputs it was written for, the simulation, the protocol state

@@ -20,11 +20,10 @@
 //! | `cracks.png` | crack counts per category against the axial strain (displacement) |
 //! | `run.ron` | the [`RunRecord`]: gtm version, rock (resolved, SI), specimen spec and seed, cache key, protocol settings, simulation settings, analysis options, threads |
 //!
-//! A uniaxial or triaxial test also writes a checkpoint, `<run dir>.checkpoint.bin` beside the
-//! run directory, every [`Checkpointing::interval_s`] of wall time, and removes it once the run
-//! directory is in place; [`Checkpointing::resume`] goes on from it (`gtm ucs --resume`) with
-//! the result of an uninterrupted run. Direct tension and Brazilian tests (shorter) are not
-//! checkpointed.
+//! A test also writes a checkpoint, `<run dir>.checkpoint.bin` beside the run directory, every
+//! [`Checkpointing::interval_s`] of wall time, and removes it once the run directory is in
+//! place; [`Checkpointing::resume`] goes on from it (`gtm ucs --resume`) with the result of an
+//! uninterrupted run.
 //!
 //! A specimen directory ([`run_specimen_job`]) holds `specimen_stats.json`, `specimen.vtu`
 //! (particles with mineral and grain), `contacts.vtu` (bonded contacts at their contact points
@@ -57,8 +56,8 @@ use std::time::Instant;
 
 use gtm_core::{GtmError, Real, Result};
 use gtm_lab::{
-    run_brazilian, run_direct_tension, BrazilianResult, BrazilianSettings, DiscAxis, EnvelopePoint,
-    EnvelopeReport, ReportContext, ReportOptions, TensionResult, TensionSettings, TestReport,
+    BrazilianResult, BrazilianRun, BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport,
+    ReportContext, ReportOptions, TensionResult, TensionRun, TensionSettings, TestReport,
     TriaxialResult, TriaxialRun, TriaxialSettings, UniaxialResult, UniaxialRun, UniaxialSettings,
 };
 use gtm_sim::{SimSettings, Simulation};
@@ -165,13 +164,13 @@ pub struct LabJob {
     pub options: ReportOptions,
     /// Crack-disc frames written along the run (at least 1: the final one).
     pub crack_frames: usize,
-    /// Checkpoints of uniaxial and triaxial tests ([`Checkpointing`]; `None`: never).
+    /// Checkpoints of the tests ([`Checkpointing`]; `None`: never).
     pub checkpointing: Option<Checkpointing>,
 }
 
 impl LabJob {
-    /// A job with the default analysis, the cache off, 10 crack frames and checkpoints of
-    /// uniaxial and triaxial tests every 10 minutes (no resume).
+    /// A job with the default analysis, the cache off, 10 crack frames and checkpoints of the
+    /// tests every 10 minutes (no resume).
     pub fn new(
         rock: Rock,
         rock_source: impl Into<String>,
@@ -312,9 +311,8 @@ pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
 /// `sim_settings` are filled in). This is the core of the test jobs, usable with any bonded
 /// specimen (for example one built by hand in a test).
 ///
-/// A uniaxial or triaxial test is checkpointed as `checkpointing` says ([`Checkpointing`];
-/// `None`: never) to [`checkpoint_path`]`(dir)`, and resumed from there when asked; direct
-/// tension and Brazilian tests (shorter) run without checkpoints.
+/// The test is checkpointed as `checkpointing` says ([`Checkpointing`]; `None`: never) to
+/// [`checkpoint_path`]`(dir)`, and resumed from there when asked.
 ///
 /// # Errors
 /// Those of the protocol (invalid settings name the field), [`GtmError::InvalidInput`] naming
@@ -352,8 +350,7 @@ pub fn run_test_in_dir(
     let mut contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
     let mut elapsed_before = 0.0;
     let mut resumed_run = None;
-    let checkpointed = matches!(protocol, Protocol::Uniaxial(_) | Protocol::Triaxial(_));
-    if let (Some(c), true) = (checkpointing, checkpointed) {
+    if let Some(c) = checkpointing {
         if c.resume && ck_path.is_file() {
             let (ck, restored) = checkpoint::read(&ck_path, &inputs)?;
             sim = restored;
@@ -418,11 +415,27 @@ pub fn run_test_in_dir(
             run.release(&mut sim);
             Outcome::Triaxial(run.finish(s)?)
         }
-        Protocol::DirectTension(s) => Outcome::Tension(run_direct_tension(&mut sim, s, |k, v| {
-            on_sample(k, v, 1e6)
-        })?),
+        Protocol::DirectTension(s) => {
+            let mut run = match resumed_run {
+                Some(checkpoint::RunState::Tension(r)) => r,
+                _ => TensionRun::start(&mut sim, s)?,
+            };
+            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
+            while !run.advance(&mut sim, CHUNK, &mut sample)? {
+                saver.maybe_save(&sim, || checkpoint::RunState::Tension(run.clone()))?;
+            }
+            Outcome::Tension(run.finish()?)
+        }
         Protocol::Brazilian(s) => {
-            Outcome::Brazilian(run_brazilian(&mut sim, s, |k, v| on_sample(k, v, 1e3))?)
+            let mut run = match resumed_run {
+                Some(checkpoint::RunState::Brazilian(r)) => r,
+                _ => BrazilianRun::start(&mut sim, s)?,
+            };
+            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e3);
+            while !run.advance(&mut sim, CHUNK, &mut sample)? {
+                saver.maybe_save(&sim, || checkpoint::RunState::Brazilian(run.clone()))?;
+            }
+            Outcome::Brazilian(run.finish()?)
         }
     };
     let run_time_s = elapsed_before + clock.elapsed().as_secs_f64();
