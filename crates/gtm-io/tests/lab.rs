@@ -236,96 +236,21 @@ fn ucs_job_and_tension_write_consistent_run_directories() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-/// A UCS job killed half-way (a panic in the progress callback) leaves its checkpoint behind;
-/// `resume` with other inputs is refused naming `--resume`; with the same inputs it finishes with
-/// the uninterrupted result, file for file, and removes the checkpoint.
-#[test]
-fn a_killed_ucs_job_resumes_from_its_checkpoint() {
-    let root = temp_dir("resume");
-    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("whole"));
-    job.cache_dir = Some(root.join("cache"));
-    job.crack_frames = 2;
-    let whole = run_ucs_job(&job, &fast_ucs(), &mut |_| {}).unwrap();
-    assert!(!checkpoint_path(&whole.dir).exists());
-    let mut killed = job.clone();
-    killed.out_dir = root.join("killed");
-    killed.checkpointing = Some(Checkpointing {
-        interval_s: 0.0,
-        resume: false,
-    });
-    let half = whole.report.steps / 2;
-    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        run_ucs_job(&killed, &fast_ucs(), &mut |e| {
-            if let LabProgress::Sample { step, .. } = e {
-                assert!(step <= half, "killed at step {step}");
-            }
-        })
-    }));
-    assert!(r.is_err(), "the run was to be killed");
-    let ck = checkpoint_path(&killed.out_dir);
-    assert!(ck.is_file(), "no checkpoint at {}", ck.display());
-    assert!(!killed.out_dir.join("summary.json").exists());
-    killed.checkpointing = Some(Checkpointing {
-        interval_s: 0.0,
-        resume: true,
-    });
-    let slower = UniaxialSettings {
-        platen_speed_m_s: 0.04,
-        ..fast_ucs()
-    };
-    let e = run_ucs_job(&killed, &slower, &mut |_| {})
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("--resume"), "{e}");
-    // A staging directory of a killed process (a pid above Linux's largest) is cleared away.
-    let stale = root.join(".killed.partial-4294967-0");
-    std::fs::create_dir_all(&stale).unwrap();
-    let mut first_step = None;
-    let resumed = run_ucs_job(&killed, &fast_ucs(), &mut |e| {
-        if let LabProgress::Sample { step, .. } = e {
-            first_step.get_or_insert(step);
-        }
-    })
-    .unwrap();
-    // It went on from the checkpoint (written every 1000 steps), not from the start.
-    let first_step = first_step.unwrap();
-    assert!(
-        first_step > half.saturating_sub(1100) && first_step <= half + 20,
-        "resumed at step {first_step}, killed after {half}"
-    );
-    assert!(!ck.exists(), "the checkpoint of a finished test is removed");
-    if std::path::Path::new("/proc/self").exists() {
-        assert!(!stale.exists(), "stale staging directory left");
-    }
-    assert_eq!(resumed.report.steps, whole.report.steps);
-    assert_eq!(resumed.report.peak_stress_mpa, whole.report.peak_stress_mpa);
-    assert_eq!(resumed.report.cracks, whole.report.cracks);
-    for f in ["history.csv", "cracks.csv"] {
-        let a = std::fs::read(whole.dir.join(f)).unwrap();
-        let b = std::fs::read(resumed.dir.join(f)).unwrap();
-        assert!(a == b, "{f} differs after the resume");
-    }
-    std::fs::remove_dir_all(&root).ok();
-}
+type JobFn<'a> =
+    &'a dyn Fn(&LabJob, &mut dyn FnMut(LabProgress)) -> gtm_core::Result<gtm_io::lab::TestRun>;
 
-/// The same for a triaxial job (membrane), killed in its axial stage.
-#[test]
-fn a_killed_triaxial_job_resumes_from_its_checkpoint() {
-    let root = temp_dir("resume-triaxial");
+/// Run a test job whole; run it again killed half-way (a panic in the progress callback), which
+/// must leave its checkpoint (`run_dir(out_dir)` + `.checkpoint.bin`) behind; check that `other`
+/// inputs are refused naming `--resume`; resume it and check that it went on from the checkpoint
+/// (not from the start), gave the uninterrupted `history.csv` and `cracks.csv` byte for byte,
+/// removed the checkpoint and cleared away a staging directory of a killed process.
+fn kill_and_resume(tag: &str, run_dir: &dyn Fn(&Path) -> PathBuf, run: JobFn, other: JobFn) {
+    let root = temp_dir(tag);
     let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("whole"));
     job.cache_dir = Some(root.join("cache"));
     job.crack_frames = 2;
-    let settings = TriaxialSettings {
-        platen_speed_m_s: 0.05,
-        ramp_steps: 500,
-        max_steps: 300_000,
-        confinement: gtm_lab::Confinement::Membrane,
-        ..Default::default()
-    };
-    let run = |job: &LabJob, progress: &mut dyn FnMut(LabProgress)| {
-        run_triaxial_job(job, &settings, &[2.0], &mut |e| progress(e)).map(|mut v| v.remove(0))
-    };
     let whole = run(&job, &mut |_| {}).unwrap();
+    assert!(!checkpoint_path(&whole.dir).exists());
     let mut killed = job.clone();
     killed.out_dir = root.join("killed");
     killed.checkpointing = Some(Checkpointing {
@@ -341,12 +266,20 @@ fn a_killed_triaxial_job_resumes_from_its_checkpoint() {
         })
     }));
     assert!(r.is_err(), "the run was to be killed");
-    let ck = checkpoint_path(&killed.out_dir.join(triaxial_dir_name(2.0)));
+    let dir = run_dir(&killed.out_dir);
+    let ck = checkpoint_path(&dir);
     assert!(ck.is_file(), "no checkpoint at {}", ck.display());
+    assert!(!dir.join("summary.json").exists());
     killed.checkpointing = Some(Checkpointing {
         interval_s: 0.0,
         resume: true,
     });
+    let e = other(&killed, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+    // A staging directory of a killed process (a pid above Linux's largest).
+    let name = dir.file_name().unwrap().to_string_lossy().to_string();
+    let stale = dir.with_file_name(format!(".{name}.partial-4294967-0"));
+    std::fs::create_dir_all(&stale).unwrap();
     let mut first_step = None;
     let resumed = run(&killed, &mut |e| {
         if let LabProgress::Sample { step, .. } = e {
@@ -354,12 +287,16 @@ fn a_killed_triaxial_job_resumes_from_its_checkpoint() {
         }
     })
     .unwrap();
+    // It went on from the checkpoint (written every 1000 steps), not from the start.
     let first_step = first_step.unwrap();
     assert!(
         first_step > half.saturating_sub(1100) && first_step <= half + 20,
         "resumed at step {first_step}, killed after {half}"
     );
-    assert!(!ck.exists());
+    assert!(!ck.exists(), "the checkpoint of a finished test is removed");
+    if Path::new("/proc/self").exists() {
+        assert!(!stale.exists(), "stale staging directory left");
+    }
     assert_eq!(resumed.report.steps, whole.report.steps);
     assert_eq!(resumed.report.peak_stress_mpa, whole.report.peak_stress_mpa);
     assert_eq!(resumed.report.cracks, whole.report.cracks);
@@ -369,6 +306,44 @@ fn a_killed_triaxial_job_resumes_from_its_checkpoint() {
         assert!(a == b, "{f} differs after the resume");
     }
     std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn a_killed_ucs_job_resumes_from_its_checkpoint() {
+    let slower = UniaxialSettings {
+        platen_speed_m_s: 0.04,
+        ..fast_ucs()
+    };
+    kill_and_resume(
+        "resume-ucs",
+        &|out| out.to_path_buf(),
+        &|job, p| run_ucs_job(job, &fast_ucs(), &mut |e| p(e)),
+        &|job, p| run_ucs_job(job, &slower, &mut |e| p(e)),
+    );
+}
+
+#[test]
+fn a_killed_triaxial_job_resumes_from_its_checkpoint() {
+    let settings = TriaxialSettings {
+        platen_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        confinement: gtm_lab::Confinement::Membrane,
+        ..Default::default()
+    };
+    let wall = TriaxialSettings {
+        confinement: gtm_lab::Confinement::Wall,
+        ..settings
+    };
+    let first = |job: &LabJob, s: &TriaxialSettings, p: &mut dyn FnMut(LabProgress)| {
+        run_triaxial_job(job, s, &[2.0], &mut |e| p(e)).map(|mut v| v.remove(0))
+    };
+    kill_and_resume(
+        "resume-triaxial",
+        &|out| out.join(triaxial_dir_name(2.0)),
+        &|job, p| first(job, &settings, p),
+        &|job, p| first(job, &wall, p),
+    );
 }
 
 #[test]

@@ -19,6 +19,42 @@ use gtm_sim::{SimSettings, Simulation};
 
 const MM: f64 = 1e-3;
 
+/// The fast uniaxial protocol of these tests (platens 0.1 m/s, 20 GPa).
+fn uniaxial_settings() -> UniaxialSettings {
+    UniaxialSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        ..Default::default()
+    }
+}
+
+/// The fast direct tension protocol of these tests (grips 2 mm, 0.05 m/s).
+fn tension_settings() -> TensionSettings {
+    TensionSettings {
+        grip_thickness_m: 2.0 * MM,
+        grip_speed_m_s: 0.05,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        ..Default::default()
+    }
+}
+
+/// The fast Brazilian protocol of these tests (platens 0.1 m/s, 20 GPa, disc about x).
+fn brazilian_settings() -> BrazilianSettings {
+    BrazilianSettings {
+        platen_speed_m_s: 0.1,
+        ramp_steps: 500,
+        sample_interval_steps: 20,
+        max_steps: 400_000,
+        platen_modulus_pa: 20e9,
+        ..Default::default()
+    }
+}
+
 /// A cylinder of radius 3 mm and length 12 mm along z cut out of a relaxed box packing, fully
 /// flat-jointed.
 fn specimen() -> Simulation {
@@ -83,14 +119,7 @@ fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation 
 /// through bincode, as `gtm ucs` does) and resumed gives the uninterrupted result bit for bit.
 #[test]
 fn a_uniaxial_test_resumed_from_a_checkpoint_gives_the_same_result() {
-    let settings = UniaxialSettings {
-        platen_speed_m_s: 0.1,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        platen_modulus_pa: 20e9,
-        ..Default::default()
-    };
+    let settings = uniaxial_settings();
     let mut a = specimen();
     let whole = run_uniaxial(&mut a, &settings, |_, _| {}).unwrap();
     let mut b = specimen();
@@ -177,14 +206,7 @@ fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() 
             bincode::deserialize(&r).unwrap(),
         )
     }
-    let t = TensionSettings {
-        grip_thickness_m: 2.0 * MM,
-        grip_speed_m_s: 0.05,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        ..Default::default()
-    };
+    let t = tension_settings();
     let mut a = specimen();
     let whole = run_direct_tension(&mut a, &t, |_, _| {}).unwrap();
     let mut b = specimen();
@@ -199,14 +221,7 @@ fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() 
     assert_eq!(resumed.stress_pa, whole.stress_pa);
     assert_eq!(resumed.strain, whole.strain);
     assert_eq!(resumed.crack_count, whole.crack_count);
-    let bz = BrazilianSettings {
-        platen_speed_m_s: 0.1,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        platen_modulus_pa: 20e9,
-        ..Default::default()
-    };
+    let bz = brazilian_settings();
     let mut a = disc();
     let whole = run_brazilian(&mut a, &bz, |_, _| {}).unwrap();
     let mut b = disc();
@@ -227,14 +242,7 @@ fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() 
 fn uniaxial_test_peaks_and_stops_after_the_peak() {
     let mut sim = specimen();
     assert!(sim.particles.len() > 400, "{}", sim.particles.len());
-    let settings = UniaxialSettings {
-        platen_speed_m_s: 0.1,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        platen_modulus_pa: 20e9,
-        ..Default::default()
-    };
+    let settings = uniaxial_settings();
     let r = run_uniaxial(&mut sim, &settings, |_, _| {}).unwrap();
     assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
     let pk = peak(&r.curve);
@@ -276,14 +284,7 @@ fn uniaxial_test_peaks_and_stops_after_the_peak() {
 #[test]
 fn direct_tension_peaks_below_the_compressive_strength() {
     let mut sim = specimen();
-    let settings = TensionSettings {
-        grip_thickness_m: 2.0 * MM,
-        grip_speed_m_s: 0.05,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        ..Default::default()
-    };
+    let settings = tension_settings();
     let r = run_direct_tension(&mut sim, &settings, |_, _| {}).unwrap();
     assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
     assert!(r.grip_particles.0 > 10 && r.grip_particles.1 > 10);
@@ -394,14 +395,7 @@ fn a_failed_membrane_test_names_the_field_and_leaves_no_force_behind() {
 #[test]
 fn brazilian_disc_gives_an_indirect_tensile_strength() {
     let mut sim = disc();
-    let settings = BrazilianSettings {
-        platen_speed_m_s: 0.1,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        platen_modulus_pa: 20e9,
-        ..Default::default()
-    };
+    let settings = brazilian_settings();
     let r = run_brazilian(&mut sim, &settings, |_, _| {}).unwrap();
     assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
     assert!(
@@ -430,13 +424,8 @@ fn brazilian_disc_gives_an_indirect_tensile_strength() {
 fn brazilian_disc_about_z_is_loaded_along_x() {
     let mut sim = disc_about_z();
     let settings = BrazilianSettings {
-        platen_speed_m_s: 0.1,
-        ramp_steps: 500,
-        sample_interval_steps: 20,
-        max_steps: 400_000,
-        platen_modulus_pa: 20e9,
         disc_axis: DiscAxis::Z,
-        ..Default::default()
+        ..brazilian_settings()
     };
     let r = run_brazilian(&mut sim, &settings, |_, _| {}).unwrap();
     assert_eq!(r.stop, StopReason::PostPeak, "steps {}", r.steps);
