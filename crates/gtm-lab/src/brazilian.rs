@@ -9,8 +9,9 @@
 //! once at least one bond broke and the force fell below `stop_fraction` of its peak, or at
 //! `max_steps`.
 
-use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::analysis::QuasiStatic;
 use crate::extent::{frictionless_wall, ramped_speed};
+use crate::samples::SampleLog;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
@@ -128,13 +129,9 @@ pub struct BrazilianRun {
     load: Vec3,
     diameter: Real,
     thickness: Real,
-    breaks0: u64,
     disp: Vec<Real>,
     force: Vec<Real>,
-    cracks: Vec<u64>,
-    times: Vec<Real>,
-    sample_step: Vec<u64>,
-    means: Vec<(Real, Real)>,
+    log: SampleLog,
     travel: Real,
     steps: u64,
     stop: Option<StopReason>,
@@ -196,13 +193,9 @@ impl BrazilianRun {
             load,
             diameter,
             thickness,
-            breaks0: sim.breaks.total(),
             disp: Vec::new(),
             force: Vec::new(),
-            cracks: Vec::new(),
-            times: Vec::new(),
-            sample_step: Vec::new(),
-            means: Vec::new(),
+            log: SampleLog::new(sim),
             travel: 0.0,
             steps: 0,
             stop: None,
@@ -242,14 +235,9 @@ impl BrazilianRun {
                 * (sim.walls[bottom].force.dot(load).abs() + sim.walls[top].force.dot(load).abs());
             self.disp.push(self.travel);
             self.force.push(f);
-            self.cracks.push(sim.breaks.total() - self.breaks0);
-            self.times.push(sim.time);
-            self.sample_step.push(sim.step);
-            self.means.push(sim.force_means());
+            self.log.record(sim);
             progress(self.steps, f);
-            if self.cracks.last().is_some_and(|&k| k > 0)
-                && post_peak_below(&self.force, s.stop_fraction)
-            {
+            if self.log.past_peak(&self.force, s.stop_fraction) {
                 self.stop = Some(StopReason::PostPeak);
             }
         }
@@ -262,18 +250,18 @@ impl BrazilianRun {
     /// The result of the test (of the steps run so far, if it has not ended).
     ///
     /// # Errors
-    /// Those of [`quasi_static`].
+    /// Those of [`crate::quasi_static`].
     pub fn finish(self) -> Result<BrazilianResult> {
         let fmax = self.force.iter().copied().fold(0.0, Real::max);
-        let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
-        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        let qs = self.log.quasi_static()?;
+        let log = self.log;
         Ok(BrazilianResult {
             displacement_m: self.disp,
             force_n: self.force,
-            crack_count: self.cracks,
-            time_s: self.times,
-            force_means: self.means,
-            sample_step: self.sample_step,
+            crack_count: log.cracks,
+            time_s: log.times,
+            force_means: log.means,
+            sample_step: log.sample_step,
             tensile_strength_pa: 2.0 * fmax
                 / (std::f64::consts::PI * self.diameter * self.thickness),
             diameter_m: self.diameter,

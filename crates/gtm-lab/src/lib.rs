@@ -50,6 +50,7 @@ pub mod gauge;
 pub mod hoek_brown;
 pub mod membrane;
 pub mod report;
+mod samples;
 pub mod tension;
 pub mod triaxial;
 pub mod uniaxial;

@@ -11,8 +11,9 @@
 //! * Stops once at least one bond broke and the post-peak stress fell below `stop_fraction` of
 //!   the peak, or at `max_steps`. The peak is the tensile strength.
 
-use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::analysis::QuasiStatic;
 use crate::extent::{ramped_speed, CylinderExtent};
+use crate::samples::SampleLog;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::particles::Motion;
@@ -107,13 +108,9 @@ pub struct TensionRun {
     top: Vec<usize>,
     l0: Real,
     area: Real,
-    breaks0: u64,
     strain: Vec<Real>,
     stress: Vec<Real>,
-    cracks: Vec<u64>,
-    times: Vec<Real>,
-    sample_step: Vec<u64>,
-    means: Vec<(Real, Real)>,
+    log: SampleLog,
     opening: Real,
     steps: u64,
     stop: Option<StopReason>,
@@ -168,13 +165,9 @@ impl TensionRun {
             top,
             l0,
             area,
-            breaks0: sim.breaks.total(),
             strain: Vec::new(),
             stress: Vec::new(),
-            cracks: Vec::new(),
-            times: Vec::new(),
-            sample_step: Vec::new(),
-            means: Vec::new(),
+            log: SampleLog::new(sim),
             opening: 0.0,
             steps: 0,
             stop: None,
@@ -219,14 +212,9 @@ impl TensionRun {
             let sigma = 0.5 * (f_bottom - f_top) / self.area;
             self.strain.push(self.opening / self.l0);
             self.stress.push(sigma);
-            self.cracks.push(sim.breaks.total() - self.breaks0);
-            self.times.push(sim.time);
-            self.sample_step.push(sim.step);
-            self.means.push(sim.force_means());
+            self.log.record(sim);
             progress(self.steps, sigma);
-            if self.cracks.last().is_some_and(|&c| c > 0)
-                && post_peak_below(&self.stress, s.stop_fraction)
-            {
+            if self.log.past_peak(&self.stress, s.stop_fraction) {
                 self.stop = Some(StopReason::PostPeak);
             }
         }
@@ -239,19 +227,19 @@ impl TensionRun {
     /// The result of the test (of the steps run so far, if it has not ended).
     ///
     /// # Errors
-    /// Those of [`quasi_static`].
+    /// Those of [`crate::quasi_static`].
     pub fn finish(self) -> Result<TensionResult> {
-        let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
-        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        let qs = self.log.quasi_static()?;
         let ts = self.stress.iter().copied().fold(0.0, Real::max);
+        let log = self.log;
         Ok(TensionResult {
             grip_particles: (self.bottom.len(), self.top.len()),
             strain: self.strain,
             stress_pa: self.stress,
-            crack_count: self.cracks,
-            time_s: self.times,
-            force_means: self.means,
-            sample_step: self.sample_step,
+            crack_count: log.cracks,
+            time_s: log.times,
+            force_means: log.means,
+            sample_step: log.sample_step,
             area_m2: self.area,
             free_length_m: self.l0,
             tensile_strength_pa: ts,

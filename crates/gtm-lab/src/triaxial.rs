@@ -23,11 +23,12 @@
 //! 3. Stops when, after at least one break, the deviatoric stress `q = σ1 − σ3` falls below
 //!    `stop_fraction` of its peak, or at `max_steps`.
 
-use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::analysis::QuasiStatic;
 use crate::curve::TestCurve;
 use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::gauge::StrainGauges;
 use crate::membrane::Membrane;
+use crate::samples::SampleLog;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
@@ -182,16 +183,12 @@ pub fn run_triaxial(
 struct AxialStage {
     h0: Real,
     rw0: Real,
-    breaks0: u64,
     ea: Vec<Real>,
     el: Vec<Real>,
     s1: Vec<Real>,
     q: Vec<Real>,
-    cc: Vec<u64>,
     conf: Vec<Real>,
-    means: Vec<(Real, Real)>,
-    times: Vec<Real>,
-    sample_step: Vec<u64>,
+    log: SampleLog,
     gauge_ea: Vec<Real>,
     gauge_el: Vec<Real>,
     steps: u64,
@@ -412,13 +409,10 @@ impl TriaxialRun {
             a.gauge_el.push(gl);
             a.s1.push(sigma1);
             a.q.push(sigma1 - s3);
-            a.cc.push(sim.breaks.total() - a.breaks0);
             a.conf.push(conf);
-            a.times.push(sim.time);
-            a.sample_step.push(sim.step);
-            a.means.push(sim.force_means());
+            a.log.record(sim);
             progress(steps, sigma1 - s3);
-            if a.cc.last().is_some_and(|&c| c > 0) && post_peak_below(&a.q, s.stop_fraction) {
+            if a.log.past_peak(&a.q, s.stop_fraction) {
                 self.stop = Some(StopReason::PostPeak);
             }
         }
@@ -443,16 +437,12 @@ impl TriaxialRun {
         self.axial = Some(AxialStage {
             h0,
             rw0,
-            breaks0: sim.breaks.total(),
             ea: Vec::new(),
             el: Vec::new(),
             s1: Vec::new(),
             q: Vec::new(),
-            cc: Vec::new(),
             conf: Vec::new(),
-            means: Vec::new(),
-            times: Vec::new(),
-            sample_step: Vec::new(),
+            log: SampleLog::new(sim),
             gauge_ea: Vec::new(),
             gauge_el: Vec::new(),
             steps: 0,
@@ -477,21 +467,22 @@ impl TriaxialRun {
             .iter()
             .map(|c| (c - s3).abs() / s3.max(1.0))
             .fold(0.0, Real::max);
-        let gauge_curve = TestCurve::new(a.gauge_ea, a.gauge_el, a.s1.clone(), s3, a.cc.clone())?;
-        let curve = TestCurve::new(a.ea, a.el, a.s1, s3, a.cc)?;
-        let (fu, fc): (Vec<Real>, Vec<Real>) = a.means.iter().copied().unzip();
-        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        let qs = a.log.quasi_static()?;
+        let log = a.log;
+        let gauge_curve =
+            TestCurve::new(a.gauge_ea, a.gauge_el, a.s1.clone(), s3, log.cracks.clone())?;
+        let curve = TestCurve::new(a.ea, a.el, a.s1, s3, log.cracks)?;
         Ok(TriaxialResult {
             curve,
             gauge_curve,
             confinement_pa: a.conf,
-            time_s: a.times,
-            force_means: a.means,
-            sample_step: a.sample_step,
+            time_s: log.times,
+            force_means: log.means,
+            sample_step: log.sample_step,
             confinement_max_error: err,
             confinement: s.confinement,
             hydrostatic_steps: self.hydro,
-            hydrostatic_breaks: a.breaks0 - self.breaks_start,
+            hydrostatic_breaks: log.breaks0 - self.breaks_start,
             steps: a.steps,
             quasi_static: qs,
             stop: self.stop.unwrap_or(StopReason::MaxSteps),

@@ -18,10 +18,11 @@
 //!   checked only once at least one bond has broken, so that fluctuations of the first samples
 //!   are not taken for a peak — or at `max_steps`.
 
-use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
+use crate::analysis::QuasiStatic;
 use crate::curve::TestCurve;
 use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::gauge::StrainGauges;
+use crate::samples::SampleLog;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::walls::WallShape;
@@ -145,15 +146,11 @@ pub struct UniaxialRun {
     h0: Real,
     r0: Real,
     gauges: StrainGauges,
-    breaks0: u64,
     ea: Vec<Real>,
     el: Vec<Real>,
     sa: Vec<Real>,
-    cc: Vec<u64>,
-    times: Vec<Real>,
-    sample_step: Vec<u64>,
     gauge_ea: Vec<Real>,
-    means: Vec<(Real, Real)>,
+    log: SampleLog,
     peak: Real,
     steps: u64,
     stop: Option<StopReason>,
@@ -189,15 +186,11 @@ impl UniaxialRun {
             h0: z_max - z_min,
             r0: ext.radius,
             gauges,
-            breaks0: sim.breaks.total(),
             ea: Vec::new(),
             el: Vec::new(),
             sa: Vec::new(),
-            cc: Vec::new(),
-            times: Vec::new(),
-            sample_step: Vec::new(),
             gauge_ea: Vec::new(),
-            means: Vec::new(),
+            log: SampleLog::new(sim),
             peak: 0.0,
             steps: 0,
             stop: None,
@@ -256,18 +249,12 @@ impl UniaxialRun {
             self.ea.push(axial);
             self.el.push(lateral);
             self.sa.push(stress);
-            self.cc.push(sim.breaks.total() - self.breaks0);
-            self.times.push(sim.time);
-            self.sample_step.push(sim.step);
-            self.means.push(sim.force_means());
+            self.log.record(sim);
             self.peak = self.peak.max(stress);
             progress(self.steps, stress);
             // Post-peak only once the specimen has cracked (early-loading fluctuations are not a
             // peak).
-            if self.peak > 0.0
-                && self.cc.last().is_some_and(|&c| c > 0)
-                && post_peak_below(&self.sa, s.stop_fraction)
-            {
+            if self.peak > 0.0 && self.log.past_peak(&self.sa, s.stop_fraction) {
                 self.stop = Some(StopReason::PostPeak);
             }
         }
@@ -283,9 +270,9 @@ impl UniaxialRun {
     /// # Errors
     /// A curve that cannot be formed (no sample yet).
     pub fn finish(self) -> Result<UniaxialResult> {
-        let curve = TestCurve::new(self.ea, self.el, self.sa, 0.0, self.cc)?;
-        let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
-        let qs = quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)?;
+        let qs = self.log.quasi_static()?;
+        let log = self.log;
+        let curve = TestCurve::new(self.ea, self.el, self.sa, 0.0, log.cracks)?;
         let gauge_curve = TestCurve::new(
             self.gauge_ea,
             curve.lateral_strain().to_vec(),
@@ -296,9 +283,9 @@ impl UniaxialRun {
         Ok(UniaxialResult {
             curve,
             gauge_curve,
-            time_s: self.times,
-            sample_step: self.sample_step,
-            force_means: self.means,
+            time_s: log.times,
+            sample_step: log.sample_step,
+            force_means: log.means,
             quasi_static: qs,
             steps: self.steps,
             stop: self.stop.unwrap_or(StopReason::MaxSteps),
