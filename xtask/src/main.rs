@@ -180,7 +180,11 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
 }
 
 /// Benchmarks shipped with the workspace: (package, bench target).
-const BENCHES: &[(&str, &str)] = &[("gtm-geom", "neighbour"), ("gtm-sim", "step")];
+const BENCHES: &[(&str, &str)] = &[
+    ("gtm-geom", "neighbour"),
+    ("gtm-sim", "step"),
+    ("gtm-io", "lab_step"),
+];
 
 fn main() -> Result<()> {
     let cli = Cli::parse();

@@ -101,7 +101,9 @@ use gtm_core::contact::{
 use gtm_core::error::{require_non_negative, require_positive, Result};
 use gtm_core::{GtmError, Real, Vec2};
 use serde::{Deserialize, Serialize};
+use smallvec::SmallVec;
 use std::f64::consts::{PI, TAU};
+use std::sync::{Arc, Mutex};
 
 /// Microstructural type of a flat-jointed contact at installation (physics.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -176,6 +178,20 @@ impl Moments {
             + qv.x * qv.x * self.mss
             + 2.0 * qv.x * qv.y * self.mst
             + qv.y * qv.y * self.mtt
+    }
+
+    /// The moments of the region scaled by `R̄` about the centre: `m0 R̄²`, `(ms, mt) R̄³`,
+    /// `(mss, mst, mtt) R̄⁴`, given `r2 = R̄²`, `r3 = R̄³`, `r4 = R̄⁴`.
+    #[inline(always)]
+    pub fn scaled(&self, r2: Real, r3: Real, r4: Real) -> Moments {
+        Moments {
+            m0: self.m0 * r2,
+            ms: self.ms * r3,
+            mt: self.mt * r3,
+            mss: self.mss * r4,
+            mst: self.mst * r4,
+            mtt: self.mtt * r4,
+        }
     }
 
     #[inline]
@@ -269,6 +285,20 @@ impl ElementGeometry {
             area: m0,
             centroid: Vec2::new(moments.ms, moments.mt) / m0,
             moments,
+        }
+    }
+
+    /// The same element of an interface `r` times larger: radii and centroid `× r`, area `× r²`,
+    /// moments as [`Moments::scaled`]; angles unchanged.
+    pub fn scaled(&self, r: Real) -> ElementGeometry {
+        let r2 = r * r;
+        ElementGeometry {
+            r_in: self.r_in * r,
+            r_out: self.r_out * r,
+            area: self.area * r2,
+            centroid: self.centroid * r,
+            moments: self.moments.scaled(r2, r2 * r, r2 * r2),
+            ..*self
         }
     }
 
@@ -492,12 +522,92 @@ fn clip_radial(acc: &mut Moments, e: Vec2, from: Real, to: Real, q0: Real, qv: V
     }
 }
 
+/// The element layout of an `N_r × N_α` interface of unit radius (`R̄ = 1`), element `(i, j)` at
+/// index `i N_α + j` (see the module docs). Every flat joint with that layout shares one copy
+/// ([`ElementLayout::shared`]); the geometry of a joint of radius `R̄` is this one scaled
+/// ([`ElementGeometry::scaled`]): lengths by `R̄`, areas by `R̄²`, first moments by `R̄³`, second
+/// moments by `R̄⁴`. A contact therefore stores no element geometry of its own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElementLayout {
+    nr: u16,
+    nal: u16,
+    unit: Vec<ElementGeometry>,
+    /// Sum of the unit elements' moments (the discrete disc: `m0 = π`, `mss = mtt = π/4`, the
+    /// rest zero to rounding).
+    total: Moments,
+}
+
+/// The layouts in use, one each (interned by [`ElementLayout::shared`]).
+static LAYOUTS: Mutex<Vec<Arc<ElementLayout>>> = Mutex::new(Vec::new());
+
+impl ElementLayout {
+    /// The unit-radius layout: rings of equal width `1/N_r`, sectors of `2π/N_α` from `s`.
+    fn build(nr: u16, nal: u16) -> Self {
+        let dr = 1.0 / nr as Real;
+        let da = TAU / nal as Real;
+        let mut unit = Vec::with_capacity(nr as usize * nal as usize);
+        for i in 0..nr {
+            let r_in = dr * i as Real;
+            let r_out = if i + 1 == nr {
+                1.0
+            } else {
+                dr * (i + 1) as Real
+            };
+            for j in 0..nal {
+                let a1 = if j + 1 == nal {
+                    TAU
+                } else {
+                    da * (j + 1) as Real
+                };
+                unit.push(ElementGeometry::annular_sector(
+                    i,
+                    j,
+                    r_in,
+                    r_out,
+                    da * j as Real,
+                    a1,
+                ));
+            }
+        }
+        let mut total = Moments::default();
+        for u in &unit {
+            let m = &u.moments;
+            total.add(&[m.m0, m.ms, m.mt, m.mss, m.mst, m.mtt]);
+        }
+        ElementLayout {
+            nr,
+            nal,
+            unit,
+            total,
+        }
+    }
+
+    /// The shared layout for `N_r × N_α` (built on first use, then reused by every joint).
+    /// `nr`, `nal` must be at least 1 (checked by [`FlatJointParams::new`]).
+    pub fn shared(nr: u16, nal: u16) -> Arc<ElementLayout> {
+        let mut all = LAYOUTS.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(l) = all.iter().find(|l| l.nr == nr && l.nal == nal) {
+            return Arc::clone(l);
+        }
+        let l = Arc::new(ElementLayout::build(nr, nal));
+        all.push(Arc::clone(&l));
+        l
+    }
+
+    /// The unit-radius elements, index `i N_α + j`.
+    pub fn unit_elements(&self) -> &[ElementGeometry] {
+        &self.unit
+    }
+}
+
 /// Parameters of a flat-jointed contact, resolved when the model is installed.
 ///
 /// The stiffnesses, friction and strengths are public (for strength scatter); the geometry
 /// (`R̄`, `N_r`, `N_α`, the element layout) and the microstructural type are fixed at
-/// installation and read-only, as in PFC.
+/// installation and read-only, as in PFC. The element layout is shared between contacts
+/// ([`ElementLayout`]); serialised, the parameters hold `N_r` and `N_α` only.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "FlatJointParamsData", into = "FlatJointParamsData")]
 pub struct FlatJointParams {
     /// Normal stiffness per unit area k_n \[Pa/m\].
     pub kn: Real,
@@ -511,7 +621,51 @@ pub struct FlatJointParams {
     nr: u16,
     nal: u16,
     microstructure: Microstructure,
-    elements: Vec<ElementGeometry>,
+    layout: Arc<ElementLayout>,
+}
+
+/// The serialised form of [`FlatJointParams`] (the layout is rebuilt from `nr`, `nal`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct FlatJointParamsData {
+    kn: Real,
+    ks: Real,
+    friction: Real,
+    strength: BondStrength,
+    radius: Real,
+    nr: u16,
+    nal: u16,
+    microstructure: Microstructure,
+}
+
+impl From<FlatJointParams> for FlatJointParamsData {
+    fn from(p: FlatJointParams) -> Self {
+        FlatJointParamsData {
+            kn: p.kn,
+            ks: p.ks,
+            friction: p.friction,
+            strength: p.strength,
+            radius: p.radius,
+            nr: p.nr,
+            nal: p.nal,
+            microstructure: p.microstructure,
+        }
+    }
+}
+
+impl TryFrom<FlatJointParamsData> for FlatJointParams {
+    type Error = GtmError;
+    fn try_from(d: FlatJointParamsData) -> Result<Self> {
+        FlatJointParams::new(
+            d.kn,
+            d.ks,
+            d.friction,
+            d.strength,
+            d.radius,
+            d.nr,
+            d.nal,
+            d.microstructure,
+        )
+    }
 }
 
 impl FlatJointParams {
@@ -548,32 +702,6 @@ impl FlatJointParams {
                 format!("nr × nal must not exceed {} (nr = {nr})", u16::MAX),
             ));
         }
-        let dr = radius / nr as Real;
-        let da = TAU / nal as Real;
-        let mut elements = Vec::with_capacity(nr as usize * nal as usize);
-        for i in 0..nr {
-            let r_in = dr * i as Real;
-            let r_out = if i + 1 == nr {
-                radius
-            } else {
-                dr * (i + 1) as Real
-            };
-            for j in 0..nal {
-                let a1 = if j + 1 == nal {
-                    TAU
-                } else {
-                    da * (j + 1) as Real
-                };
-                elements.push(ElementGeometry::annular_sector(
-                    i,
-                    j,
-                    r_in,
-                    r_out,
-                    da * j as Real,
-                    a1,
-                ));
-            }
-        }
         let p = FlatJointParams {
             kn,
             ks,
@@ -583,7 +711,7 @@ impl FlatJointParams {
             nr,
             nal,
             microstructure,
-            elements,
+            layout: ElementLayout::shared(nr, nal),
         };
         p.validate()?;
         Ok(p)
@@ -676,11 +804,14 @@ impl FlatJointParams {
         if let Microstructure::Gapped { g0 } = self.microstructure {
             require_positive("flat_joint.microstructure.g0", g0)?;
         }
-        if self.elements.len() != self.nr as usize * self.nal as usize {
+        if self.layout.nr != self.nr || self.layout.nal != self.nal {
             return Err(GtmError::invalid(
-                "flat_joint.elements",
-                self.elements.len(),
-                "must hold nr × nal elements",
+                "flat_joint.nal",
+                self.nal,
+                format!(
+                    "the element layout is {} × {}, not nr × nal",
+                    self.layout.nr, self.layout.nal
+                ),
             ));
         }
         Ok(())
@@ -706,9 +837,28 @@ impl FlatJointParams {
         self.microstructure
     }
 
-    /// The elements, index `i N_α + j`.
-    pub fn elements(&self) -> &[ElementGeometry] {
-        &self.elements
+    /// Number of elements `N_r N_α`.
+    pub fn element_count(&self) -> usize {
+        self.layout.unit.len()
+    }
+
+    /// The shared unit-radius element layout.
+    pub fn layout(&self) -> &ElementLayout {
+        &self.layout
+    }
+
+    /// Geometry of element `e` (index `i N_α + j`) of this interface: the unit layout scaled by `R̄`.
+    pub fn element(&self, e: usize) -> ElementGeometry {
+        self.layout.unit[e].scaled(self.radius)
+    }
+
+    /// The elements of this interface, index `i N_α + j` (computed from the shared layout).
+    pub fn elements(&self) -> Vec<ElementGeometry> {
+        self.layout
+            .unit
+            .iter()
+            .map(|u| u.scaled(self.radius))
+            .collect()
     }
 
     /// Disc area `A = π R̄²`.
@@ -729,7 +879,7 @@ impl FlatJointParams {
     /// Discrete twist moment `J_d = Σ A^(e) |x^(e)|²`: the twisting stiffness of a fully bonded
     /// interface is `k_s J_d` (not `k_s J`; see the module docs).
     pub fn twist_inertia(&self) -> Real {
-        self.elements
+        self.elements()
             .iter()
             .map(|e| e.area * e.centroid.length_squared())
             .sum()
@@ -747,6 +897,14 @@ pub struct FlatJointElement {
     pub slipping: bool,
 }
 
+/// Element states kept inside the contact's state without a heap allocation: up to this many
+/// (the paper's `1 × 3` and the `1 × 1` of other codes); larger layouts allocate once.
+pub const INLINE_ELEMENTS: usize = 3;
+
+/// The element states of one flat joint, index `i N_α + j` (inline up to [`INLINE_ELEMENTS`];
+/// serialised as a sequence, like a `Vec`).
+pub type ElementStates = SmallVec<[FlatJointElement; INLINE_ELEMENTS]>;
+
 /// State of a flat-jointed contact. A default state has no elements; it is installed (per the
 /// parameters' microstructure) on its first update.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -756,12 +914,12 @@ pub struct FlatJointState {
     /// Relative bend rotation θ_b, `(s, t)` components \[rad\].
     pub bend: Vec2,
     /// Element states, index `i N_α + j`.
-    pub elements: Vec<FlatJointElement>,
+    pub elements: ElementStates,
 }
 
 impl FlatJointState {
     /// The state at installation: `g_s = g_0`, `θ_b = 0`, zero shear forces, every element bonded
-    /// (B) or never bonded (G, S). The only allocation of the element vector.
+    /// (B) or never bonded (G, S). Allocates only for more than [`INLINE_ELEMENTS`] elements.
     pub fn install(p: &FlatJointParams) -> Self {
         let bond = if p.microstructure.initially_bonded() {
             BondState::Bonded
@@ -771,12 +929,12 @@ impl FlatJointState {
         FlatJointState {
             gap: p.microstructure.initial_gap(),
             bend: Vec2::ZERO,
-            elements: vec![
+            elements: smallvec::smallvec![
                 FlatJointElement {
                     bond,
                     ..Default::default()
                 };
-                p.elements.len()
+                p.element_count()
             ],
         }
     }
@@ -802,32 +960,67 @@ impl FlatJointState {
     /// `∫ x × p n dA` (in-plane components) of element `e` in the current state.
     pub fn element_normal(&self, p: &FlatJointParams, e: usize) -> (Real, Vec2) {
         let (q0, qv) = self.closure();
-        let (f, m, _) = element_load(p, &p.elements[e], self.elements[e].bond.is_bonded(), q0, qv);
+        let sc = Scale::of(p.radius);
+        let (f, m, _) = element_load(
+            p,
+            &p.layout.unit[e],
+            &sc,
+            self.elements[e].bond.is_bonded(),
+            q0,
+            qv,
+        );
         (f, m)
     }
 
     /// `(σ^(e), τ^(e)) = (−F_n^(e)/A^(e), |F_s^(e)|/A^(e))` of element `e`.
     pub fn element_stresses(&self, p: &FlatJointParams, e: usize) -> (Real, Real) {
-        let a = p.elements[e].area;
+        let a = p.element(e).area;
         let (f, _) = self.element_normal(p, e);
         (-f / a, self.elements[e].shear_force.length() / a)
     }
 }
 
-/// Normal force, moment about the centre and the moments of the loaded region of one element.
-#[inline]
+/// Powers of the interface radius `R̄` that scale the unit layout ([`ElementLayout`]).
+#[derive(Debug, Clone, Copy)]
+struct Scale {
+    r: Real,
+    r2: Real,
+    r3: Real,
+    r4: Real,
+}
+
+impl Scale {
+    #[inline(always)]
+    fn of(r: Real) -> Scale {
+        let r2 = r * r;
+        Scale {
+            r,
+            r2,
+            r3: r2 * r,
+            r4: r2 * r2,
+        }
+    }
+}
+
+/// Normal force `F_n^(e) = k_n ∫ q dA`, moment about the centre `k_n ∫ q (x_t, −x_s) dA` and the
+/// moments of the loaded region of one element, from its unit geometry `u` scaled by `R̄`: the
+/// whole element when bonded, else its closed part `q ≥ 0`, clipped in unit coordinates
+/// (`q = q0 + (R̄ qv)·u`) and scaled ([`Moments::scaled`]).
+#[inline(always)]
 fn element_load(
     p: &FlatJointParams,
-    geo: &ElementGeometry,
+    u: &ElementGeometry,
+    sc: &Scale,
     bonded: bool,
     q0: Real,
     qv: Vec2,
 ) -> (Real, Vec2, Moments) {
     let m = if bonded {
-        geo.moments
+        u.moments
     } else {
-        geo.clipped_moments(q0, qv)
-    };
+        u.clipped_moments(q0, qv * sc.r)
+    }
+    .scaled(sc.r2, sc.r3, sc.r4);
     (
         p.kn * m.integrate_linear(q0, qv),
         m.integrate_couple(q0, qv) * p.kn,
@@ -835,17 +1028,18 @@ fn element_load(
     )
 }
 
-/// Strain energy of one element: `k_n/2 ∫ q² dA` over the loaded region plus `|F_s|²/(2 k_s A)`.
+/// Strain energy of one element of area `area`: `k_n/2 ∫ q² dA` over the loaded region (moments
+/// `m`) plus `|F_s|²/(2 k_s A)`.
 #[inline]
 fn element_energy(
     p: &FlatJointParams,
-    geo: &ElementGeometry,
+    area: Real,
     m: &Moments,
     q0: Real,
     qv: Vec2,
     fs: Vec2,
 ) -> Real {
-    0.5 * p.kn * m.integrate_square(q0, qv) + fs.length_squared() / (2.0 * p.ks * geo.area)
+    0.5 * p.kn * m.integrate_square(q0, qv) + fs.length_squared() / (2.0 * p.ks * area)
 }
 
 /// The flat-joint law.
@@ -863,12 +1057,12 @@ impl FlatJoint {
         s: &mut FlatJointState,
         events: &mut Vec<BreakEvent>,
     ) -> LawOutput {
-        if s.elements.len() != p.elements.len() {
+        if s.elements.len() != p.element_count() {
             debug_assert!(
                 s.elements.is_empty(),
                 "flat-joint state has {} elements, params {}",
                 s.elements.len(),
-                p.elements.len()
+                p.element_count()
             );
             *s = FlatJointState::install(p);
         }
@@ -876,47 +1070,72 @@ impl FlatJoint {
         s.gap += k.dn;
         s.bend += k.dbend;
         let (q0, qv) = s.closure();
+        let sc = Scale::of(p.radius);
+        if let Some(out) = Self::intact_update(p, g, k, s, &sc, q0, qv) {
+            return out;
+        }
+        Self::general_update(p, g, k, s, &sc, q0, qv, events)
+    }
+
+    /// The element-by-element update (any damage, any layout) after the kinematics of
+    /// [`FlatJoint::update`]; `(q0, qv)` is the closure field of the updated state.
+    #[inline(never)]
+    fn general_update(
+        p: &FlatJointParams,
+        g: &ContactGeometry,
+        k: &RelativeMotion,
+        s: &mut FlatJointState,
+        sc: &Scale,
+        q0: Real,
+        qv: Vec2,
+        events: &mut Vec<BreakEvent>,
+    ) -> LawOutput {
+        let sc = *sc;
         let mut f_n = 0.0;
         let mut f_s = Vec2::ZERO;
         let mut twist = 0.0;
         let mut bend = Vec2::ZERO;
         let mut slip_work = 0.0;
         let mut any_bonded = false;
-        for (idx, (geo, el)) in p.elements.iter().zip(s.elements.iter_mut()).enumerate() {
-            let x = geo.centroid;
-            let ksa = p.ks * geo.area;
+        for (idx, (u, el)) in p.layout.unit.iter().zip(s.elements.iter_mut()).enumerate() {
+            let x = u.centroid * sc.r;
+            let area = u.area * sc.r2;
+            let ksa = p.ks * area;
             let du = k.ds + x.perp() * k.dtwist;
             let was_bonded = el.bond.is_bonded();
             let fs_old = el.shear_force;
             el.shear_force -= du * ksa;
             el.slipping = false;
-            let (mut fne, mut mbe, region) = element_load(p, geo, was_bonded, q0, qv);
+            let (mut fne, mut mbe, region) = element_load(p, u, &sc, was_bonded, q0, qv);
             if was_bonded {
-                let sigma = -fne / geo.area;
-                let tau = el.shear_force.length() / geo.area;
+                let sigma = -fne / area;
+                // τ > τc with τ = |F_s|/A, decided without a square root: τc < 0, or
+                // |F_s|² > (τc A)².
                 let failure = if sigma > p.strength.tensile {
                     Some((BreakMode::Tension, p.strength.tensile))
                 } else {
                     let tau_c = p.strength.shear_strength(sigma);
-                    (tau > tau_c).then_some((BreakMode::Shear, tau_c))
+                    let limit = tau_c * area;
+                    (limit < 0.0 || el.shear_force.length_squared() > limit * limit)
+                        .then_some((BreakMode::Shear, tau_c))
                 };
                 if let Some((mode, strength)) = failure {
                     events.push(BreakEvent {
                         mode,
                         element: idx as u16,
                         offset: x,
-                        size: (geo.area / PI).sqrt(),
+                        size: (area / PI).sqrt(),
                         sigma,
-                        tau,
+                        tau: el.shear_force.length() / area,
                         strength,
-                        energy: element_energy(p, geo, &region, q0, qv, el.shear_force),
+                        energy: element_energy(p, area, &region, q0, qv, el.shear_force),
                     });
                     el.bond = BondState::broken(mode);
                     if mode == BreakMode::Shear {
                         // PFC 7, M_r = 0: the shear stress drops to zero.
                         el.shear_force = Vec2::ZERO;
                     }
-                    (fne, mbe, _) = element_load(p, geo, false, q0, qv);
+                    (fne, mbe, _) = element_load(p, u, &sc, false, q0, qv);
                 }
             }
             if el.bond.is_bonded() {
@@ -952,18 +1171,84 @@ impl FlatJoint {
         }
     }
 
+    /// The update of an interface whose elements are all bonded and stay bonded this step (at
+    /// most [`INLINE_ELEMENTS`] elements), or `None` (nothing changed) when some element is not
+    /// bonded or would break: the general path of [`FlatJoint::update`] then runs.
+    ///
+    /// The same equations as the general path, arranged for the common case: element `e` at
+    /// `x^(e) = R̄ x̂^(e)` with `A^(e) = R̄² Â^(e)` takes
+    /// `F_s^(e) ← F_s^(e) − k_s A^(e) (Δu_s + Δθ_t (n × x^(e)))`, its centroid stress is
+    /// `σ^(e) = −F_n^(e)/A^(e) = −k_n (q0 + qv·x^(e))` (a bonded element's pressure is linear), and
+    /// it breaks when `σ^(e) > σc` or `τ^(e) = |F_s^(e)|/A^(e) > c − σ^(e) tan φ`. The normal force
+    /// and the bending moment of bonded elements are linear in the moments of their areas, so
+    /// their sums over the elements are those of the summed moments ([`ElementLayout`]'s total):
+    /// `F_n = k_n ∫ q dA`, `M_b = k_n ∫ q (x_t, −x_s) dA` over the whole interface.
+    #[inline(always)]
+    fn intact_update(
+        p: &FlatJointParams,
+        g: &ContactGeometry,
+        k: &RelativeMotion,
+        s: &mut FlatJointState,
+        sc: &Scale,
+        q0: Real,
+        qv: Vec2,
+    ) -> Option<LawOutput> {
+        let n = s.elements.len();
+        if n > INLINE_ELEMENTS || !s.elements.iter().all(|e| e.bond.is_bonded()) {
+            return None;
+        }
+        let unit = &p.layout.unit[..n];
+        let mut fs_new = [Vec2::ZERO; INLINE_ELEMENTS];
+        for (e, (u, el)) in unit.iter().zip(s.elements.iter()).enumerate() {
+            let x = u.centroid * sc.r;
+            let area = u.area * sc.r2;
+            let du = k.ds + x.perp() * k.dtwist;
+            let fs = el.shear_force - du * (p.ks * area);
+            let sigma = -p.kn * (q0 + qv.dot(x));
+            if sigma > p.strength.tensile {
+                return None;
+            }
+            let limit = p.strength.shear_strength(sigma) * area;
+            if limit < 0.0 || fs.length_squared() > limit * limit {
+                return None;
+            }
+            fs_new[e] = fs;
+        }
+        let mut f_s = Vec2::ZERO;
+        let mut twist = 0.0;
+        for ((u, el), fs) in unit.iter().zip(s.elements.iter_mut()).zip(fs_new) {
+            el.shear_force = fs;
+            el.slipping = false;
+            f_s += fs;
+            twist += (u.centroid * sc.r).perp_dot(fs);
+        }
+        let m = p.layout.total.scaled(sc.r2, sc.r3, sc.r4);
+        let f_n = p.kn * m.integrate_linear(q0, qv);
+        let bend = m.integrate_couple(q0, qv) * p.kn;
+        let f = &g.frame;
+        Some(LawOutput {
+            force: f.to_global(f_n, f_s),
+            moment: f.to_global(twist, bend),
+            slip_work: 0.0,
+            dashpot_work: 0.0,
+            active: true,
+        })
+    }
+
     /// Strain energy of the bonded elements and of the closed parts of the unbonded ones.
     pub fn energy(p: &FlatJointParams, s: &FlatJointState) -> Real {
-        if s.elements.len() != p.elements.len() {
+        if s.elements.len() != p.element_count() {
             return 0.0;
         }
         let (q0, qv) = s.closure();
-        p.elements
+        let sc = Scale::of(p.radius);
+        p.layout
+            .unit
             .iter()
             .zip(&s.elements)
-            .map(|(geo, el)| {
-                let (_, _, m) = element_load(p, geo, el.bond.is_bonded(), q0, qv);
-                element_energy(p, geo, &m, q0, qv, el.shear_force)
+            .map(|(u, el)| {
+                let (_, _, m) = element_load(p, u, &sc, el.bond.is_bonded(), q0, qv);
+                element_energy(p, u.area * sc.r2, &m, q0, qv, el.shear_force)
             })
             .sum()
     }
@@ -1003,6 +1288,15 @@ impl ContactLaw for FlatJoint {
     /// True while any element is bonded.
     fn is_bonded(_p: &FlatJointParams, s: &FlatJointState) -> bool {
         s.elements.iter().any(|e| e.bond.is_bonded())
+    }
+
+    /// The element states of layouts larger than [`INLINE_ELEMENTS`] (inline ones hold none).
+    fn state_heap_bytes(s: &FlatJointState) -> usize {
+        if s.elements.spilled() {
+            s.elements.capacity() * std::mem::size_of::<FlatJointElement>()
+        } else {
+            0
+        }
     }
 }
 
@@ -1283,7 +1577,7 @@ mod tests {
         };
         for (nr, nal) in LAYOUTS {
             let p = params(nr, nal, strong(), Microstructure::Slit);
-            for e in p.elements() {
+            for e in &p.elements() {
                 for _ in 0..40 {
                     let qv = Vec2::new(rnd(), rnd());
                     let q0 = 1.2 * R * qv.length() * rnd();
@@ -1305,7 +1599,7 @@ mod tests {
             (0.0, Vec2::new(1.0, 1.0)),
             (0.6 * R, Vec2::new(0.0, -1.0)),
         ];
-        for e in p.elements() {
+        for e in &p.elements() {
             for (q0, qv) in cases {
                 let m = e.clipped_moments(q0, qv);
                 let (mq, fq, cq) = quadrature(e, q0, qv, 800);
@@ -1570,7 +1864,7 @@ mod tests {
             let unit = FlatJointState {
                 gap: 0.0,
                 bend: dir,
-                elements: vec![],
+                elements: Default::default(),
             };
             let gaps: Vec<Real> = p
                 .elements()
@@ -1848,5 +2142,70 @@ mod tests {
             ms,
         ));
         assert!(e.contains("flat_joint.nal"), "{e}");
+    }
+
+    /// The intact fast path gives the general element-by-element result (forces, moments,
+    /// element shear forces) for every inline layout, under mixed loading, step after step.
+    #[test]
+    fn intact_fast_path_matches_general_path() {
+        for (nr, nal) in [(1, 1), (1, 2), (1, 3), (3, 1)] {
+            let p = params(nr, nal, strong(), Microstructure::Bonded);
+            let g = geom();
+            let mut fast = FlatJointState::install(&p);
+            let mut slow = fast.clone();
+            let sc = Scale::of(p.radius);
+            for step in 0..50 {
+                let a = step as Real * 0.37;
+                let k = RelativeMotion {
+                    dn: -2e-9 * a.cos(),
+                    ds: Vec2::new(1e-9 * a.sin(), -0.7e-9),
+                    dtwist: 3e-6 * (1.3 * a).cos(),
+                    dbend: Vec2::new(2e-6 * a.sin(), 1e-6),
+                };
+                for st in [&mut fast, &mut slow] {
+                    st.gap += k.dn;
+                    st.bend += k.dbend;
+                }
+                let (q0, qv) = fast.closure();
+                let of = FlatJoint::intact_update(&p, &g, &k, &mut fast, &sc, q0, qv)
+                    .expect("intact and strong: the fast path applies");
+                let mut ev = Vec::new();
+                let os = FlatJoint::general_update(&p, &g, &k, &mut slow, &sc, q0, qv, &mut ev);
+                assert!(ev.is_empty());
+                let what = format!("{nr}x{nal} step {step}");
+                assert_vec_rel(of.force, os.force, 1e-12, &format!("{what}: force"));
+                assert_vec_rel(of.moment, os.moment, 1e-12, &format!("{what}: moment"));
+                assert_eq!(of.active, os.active);
+                for (a, b) in fast.elements.iter().zip(&slow.elements) {
+                    assert_eq!(a.bond, b.bond);
+                    assert!(
+                        (a.shear_force - b.shear_force).length() <= 1e-12 * b.shear_force.length()
+                    );
+                }
+            }
+        }
+    }
+
+    /// A joint about to break leaves the fast path untouched (`None`, no state change), so the
+    /// general path breaks it; larger layouts never take the fast path.
+    #[test]
+    fn fast_path_declines_breaks_and_large_layouts() {
+        let weak = BondStrength::new(1.0, 1.0, 0.5).unwrap();
+        let p = params(1, 3, weak, Microstructure::Bonded);
+        let g = geom();
+        let mut s = FlatJointState::install(&p);
+        s.gap = 1e-9;
+        let before = s.clone();
+        let (q0, qv) = s.closure();
+        let sc = Scale::of(p.radius);
+        let k = RelativeMotion::default();
+        assert!(FlatJoint::intact_update(&p, &g, &k, &mut s, &sc, q0, qv).is_none());
+        assert_eq!(s, before);
+        let p = params(2, 4, strong(), Microstructure::Bonded);
+        let mut s = FlatJointState::install(&p);
+        let (q0, qv) = s.closure();
+        assert!(
+            FlatJoint::intact_update(&p, &g, &k, &mut s, &Scale::of(p.radius), q0, qv).is_none()
+        );
     }
 }

@@ -18,8 +18,8 @@ pub mod linear;
 pub mod parallel_bond;
 
 pub use flat_joint::{
-    ElementGeometry, FlatJoint, FlatJointElement, FlatJointParams, FlatJointState, Microstructure,
-    Moments,
+    ElementGeometry, ElementLayout, ElementStates, FlatJoint, FlatJointElement, FlatJointParams,
+    FlatJointState, Microstructure, Moments,
 };
 pub use linear::{Linear, LinearParams, LinearState};
 pub use parallel_bond::{

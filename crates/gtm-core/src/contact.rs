@@ -69,10 +69,17 @@ impl ContactFrame {
     /// `s` is re-orthonormalised against `n_new` so that round-off does not accumulate.
     #[inline(always)]
     pub fn update(&mut self, n_new: Vec3, spin: Real) {
-        let k = self.n.cross(n_new);
-        let c = self.n.dot(n_new);
+        *self = Self::carry(self.n, self.s, n_new, spin);
+    }
+
+    /// [`ContactFrame::update`] of the frame with axes `n`, `s` (its `t` is not needed: the
+    /// carried frame is built from `n` and `s` alone).
+    #[inline(always)]
+    pub fn carry(n: Vec3, s_old: Vec3, n_new: Vec3, spin: Real) -> ContactFrame {
+        let k = n.cross(n_new);
+        let c = n.dot(n_new);
         let mut s = if c > -1.0 + 1e-12 {
-            self.s * c + k.cross(self.s) + k * (k.dot(self.s) / (1.0 + c))
+            s_old * c + k.cross(s_old) + k * (k.dot(s_old) / (1.0 + c))
         } else {
             // Normal reversed (cannot happen for a physical contact within one step): rebuild.
             Self::from_normal(n_new).s
@@ -83,9 +90,11 @@ impl ContactFrame {
             s = s * cs + tt * sn;
         }
         let s = (s - s.dot(n_new) * n_new).normalize();
-        self.n = n_new;
-        self.s = s;
-        self.t = n_new.cross(s);
+        ContactFrame {
+            n: n_new,
+            s,
+            t: n_new.cross(s),
+        }
     }
 
     /// In-plane components `(v·s, v·t)` of a global vector.
@@ -104,6 +113,49 @@ impl ContactFrame {
     #[inline]
     pub fn to_global(&self, a_n: Real, a: Vec2) -> Vec3 {
         self.n * a_n + self.s * a.x + self.t * a.y
+    }
+}
+
+/// A contact frame as a contact keeps it between steps: `n` and `s` only. `t = n × s` is rebuilt
+/// by [`StoredFrame::frame`], bit for bit the `t` that [`ContactFrame::update`] and
+/// [`ContactFrame::from_normal`] compute, so storing two axes instead of three changes no result
+/// and saves 24 bytes per contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StoredFrame {
+    /// Unit normal, from piece 1 to piece 2.
+    pub n: Vec3,
+    /// First in-plane axis.
+    pub s: Vec3,
+}
+
+impl Default for StoredFrame {
+    fn default() -> Self {
+        ContactFrame::default().into()
+    }
+}
+
+impl From<ContactFrame> for StoredFrame {
+    #[inline(always)]
+    fn from(f: ContactFrame) -> Self {
+        StoredFrame { n: f.n, s: f.s }
+    }
+}
+
+impl StoredFrame {
+    /// The full frame, `t = n × s`.
+    #[inline(always)]
+    pub fn frame(&self) -> ContactFrame {
+        ContactFrame {
+            n: self.n,
+            s: self.s,
+            t: self.n.cross(self.s),
+        }
+    }
+
+    /// The frame carried to `n_new` and spun by `spin` ([`ContactFrame::update`]).
+    #[inline(always)]
+    pub fn carried(&self, n_new: Vec3, spin: Real) -> ContactFrame {
+        ContactFrame::carry(self.n, self.s, n_new, spin)
     }
 }
 
@@ -247,8 +299,9 @@ pub trait ContactLaw: Send + Sync + 'static {
     const NAME: &'static str;
     /// Parameters, resolved once when the contact is made.
     type Params: Clone + Send + Sync + Debug + Serialize + DeserializeOwned;
-    /// Mutable per-contact state (stored forces and moments, element states).
-    type State: Clone + Default + Send + Sync + Debug + Serialize + DeserializeOwned;
+    /// Mutable per-contact state (stored forces and moments, element states). `PartialEq` lets
+    /// the force pass skip rewriting a state that is already the default (contacts apart).
+    type State: Clone + Default + PartialEq + Send + Sync + Debug + Serialize + DeserializeOwned;
 
     /// Update the state over one step and return the force and couple on piece 2.
     /// Break events are pushed to `events`.
@@ -269,6 +322,11 @@ pub trait ContactLaw: Send + Sync + 'static {
 
     /// Whether the contact must persist even when its pieces are apart (an intact bond).
     fn is_bonded(p: &Self::Params, s: &Self::State) -> bool;
+
+    /// Heap bytes a state holds beyond its own size (0 for fixed-size states).
+    fn state_heap_bytes(_s: &Self::State) -> usize {
+        0
+    }
 }
 
 #[cfg(test)]
@@ -317,6 +375,23 @@ mod tests {
                 "{phi}"
             );
             assert!((c - phi.cos()).abs() <= 2.3e-16, "{phi}");
+        }
+    }
+
+    /// The stored two-axis frame rebuilds the three-axis one bit for bit, default included,
+    /// after `from_normal` and after updates.
+    #[test]
+    fn stored_frame_round_trips_exactly() {
+        let d = ContactFrame::default();
+        assert_eq!(StoredFrame::default().frame(), d);
+        let mut f = ContactFrame::from_normal(Vec3::new(0.3, -0.2, 0.9).normalize());
+        for k in 0..100 {
+            let st = StoredFrame::from(f);
+            assert_eq!(st.frame(), f);
+            let n = Vec3::new(0.3 + 1e-3 * k as Real, -0.2, 0.9).normalize();
+            let via_store = st.carried(n, 1e-4);
+            f.update(n, 1e-4);
+            assert_eq!(via_store, f);
         }
     }
 

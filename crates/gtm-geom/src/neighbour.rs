@@ -238,6 +238,32 @@ impl NeighbourList {
         &self.pairs
     }
 
+    /// Bytes held by the list and its build buffers (vector capacities; the BVH's own nodes and
+    /// parry's traversal workspace are not counted).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let b = &self.buf;
+        self.pairs.capacity() * size_of::<[u32; 2]>()
+            + self.ref_pos.capacity() * size_of::<Vec3>()
+            + b.raw.capacity() * size_of::<[u32; 2]>()
+            + b.chunk_raw
+                .iter()
+                .map(|c| c.capacity() * size_of::<[u32; 2]>())
+                .sum::<usize>()
+            + (b.row.capacity()
+                + b.cursor.capacity()
+                + b.col.capacity()
+                + b.keys.capacity()
+                + b.skeys.capacity()
+                + b.cell_start.capacity()
+                + b.cell_cursor.capacity()
+                + b.order.capacity())
+                * size_of::<u32>()
+            + b.spos.capacity() * size_of::<Vec3>()
+            + b.srad.capacity() * size_of::<Real>()
+            + b.aabbs.capacity() * size_of::<Aabb>()
+    }
+
     /// True when the list was never built, when the particle count changed, after
     /// [`invalidate`](Self::invalidate), or when some particle moved more than `skin / 2` since
     /// the last build (`|x - x_build|^2 > (skin/2)^2`). A non-finite position also counts as moved.

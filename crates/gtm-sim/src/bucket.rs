@@ -7,6 +7,7 @@
 
 use gtm_core::contact::{
     relative_motion, BreakEvent, ContactFrame, ContactGeometry, ContactLaw, PieceKinematics,
+    StoredFrame,
 };
 use gtm_core::particles::ParticleStore;
 use gtm_core::{Real, Vec3};
@@ -75,8 +76,8 @@ pub struct Bucket<L: ContactLaw> {
     pub params: Vec<L::Params>,
     /// State per contact.
     pub state: Vec<L::State>,
-    /// Carried contact frames.
-    pub frame: Vec<ContactFrame>,
+    /// Carried contact frames (`n`, `s`; `t = n × s`).
+    pub frame: Vec<StoredFrame>,
     /// Caller-supplied class tag per contact (contact class of the grain texture; 0 if unused).
     pub tag: Vec<u32>,
 }
@@ -94,6 +95,18 @@ impl<L: ContactLaw> Default for Bucket<L> {
 }
 
 impl<L: ContactLaw> Bucket<L> {
+    /// An empty bucket with room for `n` contacts in every array (a bucket filled by `push`
+    /// alone would grow each array by doubling, up to twice the memory it needs).
+    pub fn with_capacity(n: usize) -> Self {
+        Bucket {
+            pairs: Vec::with_capacity(n),
+            params: Vec::with_capacity(n),
+            state: Vec::with_capacity(n),
+            frame: Vec::with_capacity(n),
+            tag: Vec::with_capacity(n),
+        }
+    }
+
     /// Number of contacts.
     pub fn len(&self) -> usize {
         self.pairs.len()
@@ -110,14 +123,26 @@ impl<L: ContactLaw> Bucket<L> {
         pair: [u32; 2],
         params: L::Params,
         state: L::State,
-        frame: ContactFrame,
+        frame: impl Into<StoredFrame>,
         tag: u32,
     ) {
         self.pairs.push(pair);
         self.params.push(params);
         self.state.push(state);
-        self.frame.push(frame);
+        self.frame.push(frame.into());
         self.tag.push(tag);
+    }
+
+    /// Bytes held by the bucket: its arrays (by capacity) and the heap of its states
+    /// ([`ContactLaw::state_heap_bytes`]).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.pairs.capacity() * size_of::<[u32; 2]>()
+            + self.params.capacity() * size_of::<L::Params>()
+            + self.state.capacity() * size_of::<L::State>()
+            + self.frame.capacity() * size_of::<StoredFrame>()
+            + self.tag.capacity() * size_of::<u32>()
+            + self.state.iter().map(L::state_heap_bytes).sum::<usize>()
     }
 
     /// Release all memory.
@@ -128,6 +153,13 @@ impl<L: ContactLaw> Bucket<L> {
 
 /// How the pieces of a bucket's contacts are found.
 pub(crate) trait PieceSource: Sync {
+    /// [`PieceSource::gap_normal`], or `None` when the pieces are certainly apart (`gap > 0`,
+    /// decided before any square root: most frictional candidates). `None` is never returned
+    /// for a pair whose gap `gap_normal` gives as `≤ 0`.
+    #[inline(always)]
+    fn gap_normal_unless_apart(&self, pair: [u32; 2]) -> Option<(Real, Vec3)> {
+        Some(self.gap_normal(pair))
+    }
     /// Gap and unit normal (piece 1 → piece 2) of a pair: the cheap test done for every
     /// candidate.
     fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3);
@@ -144,7 +176,32 @@ pub(crate) trait PieceSource: Sync {
 /// Ball–ball pieces from the particle store.
 pub(crate) struct Balls<'a>(pub &'a ParticleStore);
 
+/// Relative margin of [`PieceSource::clearly_apart`] on `|d|² > (R1 + R2)²`: far above the
+/// rounding of `|d| − R1 − R2`, so the quick test never disagrees with the gap's sign.
+const APART_MARGIN: Real = 1e-9;
+
 impl PieceSource for Balls<'_> {
+    #[inline(always)]
+    fn gap_normal_unless_apart(&self, pair: [u32; 2]) -> Option<(Real, Vec3)> {
+        let p = self.0;
+        let (i, j) = (pair[0] as usize, pair[1] as usize);
+        let d = p.pos[j] - p.pos[i];
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let rs = ri + rj;
+        let d2 = d.length_squared();
+        if d2 > rs * rs * (1.0 + APART_MARGIN) {
+            return None;
+        }
+        // The same arithmetic as `gap_normal` (`length()` is `sqrt(length_squared())`).
+        let dist = d2.sqrt();
+        let n = if dist > 0.0 {
+            d * (1.0 / dist)
+        } else {
+            Vec3::Z
+        };
+        Some((dist - ri - rj, n))
+    }
+
     #[inline(always)]
     fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3) {
         let p = self.0;
@@ -264,10 +321,21 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
             for k in 0..state.len() {
                 let idx = base + k;
                 let pair = b.pairs[idx];
-                let (gap, n) = src.gap_normal(pair);
+                let (gap, n) = if ALWAYS {
+                    src.gap_normal(pair)
+                } else {
+                    match src.gap_normal_unless_apart(pair) {
+                        Some(gn) => gn,
+                        None => (Real::INFINITY, Vec3::Z),
+                    }
+                };
                 if !ALWAYS && gap > 0.0 {
-                    // Apart: a frictional contact carries nothing and forgets its history.
-                    state[k] = L::State::default();
+                    // Apart: a frictional contact carries nothing and forgets its history (the
+                    // state and output are written only when they are not already reset, so
+                    // that the many candidates that stay apart cost no stores).
+                    if state[k] != L::State::default() {
+                        state[k] = L::State::default();
+                    }
                     if out[k].active {
                         out[k] = ContactOut::default();
                     }
@@ -275,25 +343,26 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                 }
                 let (xc, p1, p2, spin) = src.kinematics(pair, gap, n);
                 let params = &b.params[idx];
-                let fr = &mut frame[k];
-                if !ALWAYS && !L::is_bonded(params, &state[k]) && fr.n.dot(n) < 0.5 {
+                let stored = &mut frame[k];
+                let fr = if !ALWAYS && !L::is_bonded(params, &state[k]) && stored.n.dot(n) < 0.5 {
                     // Fresh frame for a (re)activated frictional contact.
-                    *fr = ContactFrame::from_normal(n);
+                    ContactFrame::from_normal(n)
                 } else {
-                    fr.update(n, spin * dt);
-                }
+                    stored.carried(n, spin * dt)
+                };
+                *stored = fr.into();
                 let g = ContactGeometry {
                     gap,
                     point: xc,
-                    frame: *fr,
+                    frame: fr,
                 };
-                let kin = relative_motion(fr, xc, &p1, &p2, dt);
+                let kin = relative_motion(&fr, xc, &p1, &p2, dt);
                 let lo = L::force(params, &g, &kin, dt, &mut state[k], &mut events);
                 for ev in events.drain(..) {
                     tagged.push(TaggedBreak {
                         contact: idx,
                         point: xc,
-                        frame: *fr,
+                        frame: fr,
                         event: ev,
                     });
                 }

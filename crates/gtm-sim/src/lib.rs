@@ -17,5 +17,5 @@ pub use energy::EnergyLedger;
 /// The reference relaxed packing (re-exported from `gtm-geom`).
 pub use gtm_geom::samples;
 pub use scatter::StrengthScatter;
-pub use sim::{BondCandidate, BondChoice, Sample, SimSettings, Simulation};
+pub use sim::{BondCandidate, BondChoice, MemoryUse, Sample, SimSettings, Simulation};
 pub use wall::{Wall, WallArea};

@@ -15,7 +15,7 @@ use gtm_contact::{
     FlatJoint, FlatJointParams, FlatJointState, Linear, LinearParams, LinearState, ParallelBond,
     ParallelBondParams, ParallelBondState,
 };
-use gtm_core::contact::{ContactFrame, ContactLaw, TimestepStiffness};
+use gtm_core::contact::{ContactFrame, ContactLaw, StoredFrame, TimestepStiffness};
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::{Motion, ParticleStore};
@@ -127,7 +127,7 @@ type NewContact<L> = (
     [u32; 2],
     <L as ContactLaw>::Params,
     <L as ContactLaw>::State,
-    ContactFrame,
+    StoredFrame,
     u32,
 );
 
@@ -157,6 +157,38 @@ pub struct Sample {
     pub unbalanced_force_ratio: Real,
     /// Per wall: (name, force \[N\], position coordinate \[m\], stress \[Pa\]).
     pub walls: Vec<(String, Vec3, Real, Real)>,
+}
+
+/// Bytes held by a [`Simulation`], by part ([`Simulation::memory_use`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct MemoryUse {
+    /// The particle arrays, the neighbour-list reference positions and the inverse masses.
+    pub particles: usize,
+    /// The neighbour list and its build buffers.
+    pub neighbour_list: usize,
+    /// Frictional ball–ball contacts.
+    pub linear: usize,
+    /// Ball–wall contacts.
+    pub wall: usize,
+    /// Parallel bonds.
+    pub parallel_bond: usize,
+    /// Flat joints.
+    pub flat_joint: usize,
+    /// Per-step outputs of every contact, the gather index, bonded keys, break buffers.
+    pub outputs_and_gather: usize,
+}
+
+impl MemoryUse {
+    /// The sum of every part \[bytes\].
+    pub fn total(&self) -> usize {
+        self.particles
+            + self.neighbour_list
+            + self.linear
+            + self.wall
+            + self.parallel_bond
+            + self.flat_joint
+            + self.outputs_and_gather
+    }
 }
 
 /// Shared scratch space rebuilt from the persistent state (not checkpointed).
@@ -300,6 +332,46 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// Bytes held by the simulation, by part (vector capacities; see [`MemoryUse`]).
+    pub fn memory_use(&self) -> MemoryUse {
+        use std::mem::size_of;
+        let p = &self.particles;
+        let v3 = size_of::<Vec3>();
+        let r = size_of::<Real>();
+        let particles = (p.pos.capacity()
+            + p.pos0.capacity()
+            + p.vel.capacity()
+            + p.omega.capacity()
+            + p.force.capacity()
+            + p.torque.capacity()
+            + p.external_force.capacity()
+            + self.ref_pos.capacity())
+            * v3
+            + (p.radius.capacity()
+                + p.mass.capacity()
+                + p.inertia.capacity()
+                + self.scratch.inv_mass.capacity()
+                + self.scratch.inv_inertia.capacity())
+                * r
+            + (p.material.capacity() + p.mineral.capacity() + p.grain.capacity())
+                * size_of::<u32>()
+            + p.motion.capacity() * size_of::<Motion>();
+        let s = &self.scratch;
+        MemoryUse {
+            particles,
+            neighbour_list: self.nl.memory_bytes(),
+            linear: self.linear.memory_bytes(),
+            wall: self.wall_linear.memory_bytes(),
+            parallel_bond: self.pbond.memory_bytes(),
+            flat_joint: self.fjoint.memory_bytes(),
+            outputs_and_gather: s.out.capacity() * size_of::<ContactOut>()
+                + (s.csr_offsets.capacity() + s.csr_entries.capacity() + s.wall_cands.capacity())
+                    * size_of::<u32>()
+                + self.bonded_keys.capacity() * size_of::<[u32; 2]>()
+                + (s.breaks.capacity() + s.pb_breaks.capacity()) * size_of::<TaggedBreak>(),
+        }
+    }
+
     /// The Verlet skin \[m\].
     pub fn skin(&self) -> Real {
         self.skin
@@ -379,10 +451,10 @@ impl Simulation {
         self.rebuilds += 1;
         // Frictional ball–ball contacts: candidates minus bonded pairs, merged with the old bucket.
         let old = std::mem::take(&mut self.linear);
-        let mut new: Bucket<Linear> = Bucket::default();
+        let mut new: Bucket<Linear>;
         {
             let cands = self.nl.candidates();
-            new.pairs.reserve(cands.len());
+            new = Bucket::with_capacity(cands.len().saturating_sub(self.bonded_keys.len()));
             let (mut o, mut b) = (0usize, 0usize);
             for &pair in cands {
                 while b < self.bonded_keys.len() && self.bonded_keys[b] < pair {
@@ -945,10 +1017,10 @@ impl Simulation {
             [u32; 2],
             ParallelBondParams,
             ParallelBondState,
-            ContactFrame,
+            StoredFrame,
             u32,
         )> = Vec::new();
-        let mut new_fj: Vec<([u32; 2], FlatJointParams, FlatJointState, ContactFrame, u32)> =
+        let mut new_fj: Vec<([u32; 2], FlatJointParams, FlatJointState, StoredFrame, u32)> =
             Vec::new();
         for c in 0..self.linear.len() {
             let pair = self.linear.pairs[c];
@@ -968,10 +1040,10 @@ impl Simulation {
                 continue;
             };
             let lin_state: LinearState = self.linear.state[c];
-            let frame = if lin_state.active {
+            let frame: StoredFrame = if lin_state.active {
                 self.linear.frame[c]
             } else {
-                ContactFrame::from_normal(d.normalize())
+                ContactFrame::from_normal(d.normalize()).into()
             };
             match choice {
                 BondChoice::ParallelBond(bp) => {
@@ -1004,6 +1076,7 @@ impl Simulation {
             all.extend(new);
             all.sort_by_key(|x| x.0);
             all.dedup_by_key(|x| x.0);
+            *b = Bucket::with_capacity(all.len());
             for (a, p, s, f, t) in all {
                 b.push(a, p, s, f, t);
             }
@@ -1222,4 +1295,85 @@ fn gather(
                 t[k] = ts;
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gtm_contact::{BondStrength, Microstructure};
+
+    fn pair_sim() -> Simulation {
+        let mut p = ParticleStore::new();
+        p.push(Vec3::ZERO, 1e-3, 2650.0, 0).unwrap();
+        p.push(Vec3::new(1.999e-3, 0.0, 0.0), 1e-3, 2650.0, 0)
+            .unwrap();
+        let mat = Material {
+            name: "m".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: 50e9,
+            stiffness_ratio: 2.0,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        Simulation::new(p, vec![mat], vec![], SimSettings::default()).unwrap()
+    }
+
+    fn bond_with(sim: &mut Simulation, nr: u16, nal: u16) {
+        let s = BondStrength::new(1e6, 1e6, 0.5).unwrap();
+        sim.install_bonds(0.0, |_| {
+            let fj = FlatJointParams::ball_ball(
+                50e9,
+                2.0,
+                1e-3,
+                1e-3,
+                1.0,
+                0.5,
+                s,
+                nr,
+                nal,
+                Microstructure::Bonded,
+            )
+            .unwrap();
+            Some((BondChoice::FlatJoint(fj), 0))
+        })
+        .unwrap();
+    }
+
+    /// The memory report counts each bucket's arrays and, for flat joints larger than the inline
+    /// layout, the element states on the heap; an empty bucket costs nothing.
+    #[test]
+    fn memory_use_counts_buckets_and_heap() {
+        use std::mem::size_of;
+        let mut small = pair_sim();
+        let before = small.memory_use();
+        assert_eq!(before.flat_joint, 0);
+        assert_eq!(before.parallel_bond, 0);
+        assert!(before.particles >= 2 * (8 * size_of::<Vec3>() + 3 * size_of::<Real>()));
+        bond_with(&mut small, 1, 3);
+        let inline = small.memory_use().flat_joint;
+        let per = size_of::<FlatJointParams>()
+            + size_of::<FlatJointState>()
+            + size_of::<ContactFrame>()
+            + size_of::<[u32; 2]>()
+            + size_of::<u32>();
+        assert!(inline >= per, "{inline} < {per}");
+        let mut large = pair_sim();
+        bond_with(&mut large, 2, 4);
+        let heap = large.memory_use().flat_joint - inline;
+        assert!(
+            heap >= 8 * size_of::<gtm_contact::FlatJointElement>(),
+            "2 x 4 heap {heap}"
+        );
+        assert_eq!(large.memory_use().total(), {
+            let m = large.memory_use();
+            m.particles
+                + m.neighbour_list
+                + m.linear
+                + m.wall
+                + m.parallel_bond
+                + m.flat_joint
+                + m.outputs_and_gather
+        });
+    }
 }

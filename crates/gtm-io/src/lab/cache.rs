@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::atomic::{io_err, write_atomic};
 
 /// Version of the cache file layout (bumped when it changes).
-pub const CACHE_FORMAT: u32 = 1;
+pub const CACHE_FORMAT: u32 = 3;
 
 /// Where a specimen came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

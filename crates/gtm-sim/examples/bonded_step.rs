@@ -1,0 +1,155 @@
+//! Times the full step of a bonded box packing outside criterion, phase by phase where the public
+//! API allows (`cargo run --release -p gtm-sim --example bonded_step`).
+//!
+//! Environment: `NP` particles (default 36,500; radii uniform in 0.35–0.58 mm, box scaled from
+//! 25 × 25 × 50 mm), `BOND` = `fj1x1` | `fj1x3` (default) | `pb` | `none`, every pair with a gap
+//! below `GAP` × mean radius (default 0.02) bonded, `STEPS` steps (default 200), `THREADS`
+//! (default: rayon's). Prints ms per step, contact updates per second and the bytes held
+//! ([`Simulation::memory_use`]). `CSV_OUT=FILE` writes the packing as `x,y,z,r` for a peer code
+//! (docs/peers/yade_bonded_step.py).
+use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
+use gtm_core::material::Material;
+use gtm_core::particles::ParticleStore;
+use gtm_core::Vec3;
+use gtm_sim::samples::relaxed_box_packing;
+use gtm_sim::{BondChoice, SimSettings, Simulation};
+use std::time::Instant;
+
+fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
+    std::env::var(k)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(d)
+}
+
+fn main() {
+    let mm = 1e-3;
+    let np: usize = env("NP", 36_500);
+    let steps: usize = env("STEPS", 200);
+    let gap_factor: f64 = env("GAP", 0.02);
+    let bond: String = env("BOND", "fj1x3".to_string());
+    let threads: usize = env("THREADS", 0);
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .unwrap();
+    }
+    let scale = (np as f64 / 36_500.0).cbrt();
+    let t = Instant::now();
+    let (pos, rad) = relaxed_box_packing(
+        np,
+        Vec3::new(25.0, 25.0, 50.0) * mm * scale,
+        0.35 * mm,
+        0.58 * mm,
+        42,
+        150,
+    );
+    eprintln!("packing {:.2} s", t.elapsed().as_secs_f64());
+    if let Ok(path) = std::env::var("CSV_OUT") {
+        // The packing for a peer code (x,y,z,r in metres, shortest round-trip decimals).
+        use std::fmt::Write;
+        let mut text = String::from("x,y,z,r\n");
+        for (x, r) in pos.iter().zip(&rad) {
+            writeln!(text, "{},{},{},{}", x.x, x.y, x.z, r).unwrap();
+        }
+        std::fs::write(&path, text).unwrap();
+        eprintln!("wrote {path}");
+    }
+    let mut p = ParticleStore::new();
+    for (x, r) in pos.iter().zip(&rad) {
+        p.push(*x, *r, 2650.0, 0).unwrap();
+    }
+    let perm = gtm_geom::space_filling_order(&p.pos, 1.2 * mm);
+    p.permute(&perm);
+    let mean_r = rad.iter().sum::<f64>() / rad.len() as f64;
+    let mat = Material {
+        name: "g".into(),
+        density_kg_m3: 2650.0,
+        effective_modulus_pa: 58e9,
+        stiffness_ratio: 1.0,
+        friction: 0.6,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let settings = SimSettings {
+        local_damping: 0.7,
+        skin_m: Some(0.05 * mm),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
+    let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
+    let radius = sim.particles.radius.clone();
+    if bond != "none" {
+        sim.install_bonds(gap_factor * mean_r, |c| {
+            let (r1, r2) = (radius[c.i], radius[c.j]);
+            let fj = |nal| {
+                BondChoice::FlatJoint(
+                    FlatJointParams::ball_ball(
+                        55e9,
+                        1.6,
+                        r1,
+                        r2,
+                        1.0,
+                        0.6,
+                        strength,
+                        1,
+                        nal,
+                        Microstructure::Bonded,
+                    )
+                    .unwrap(),
+                )
+            };
+            let choice = match bond.as_str() {
+                "fj1x1" => fj(1),
+                "pb" => BondChoice::ParallelBond(
+                    ParallelBondParams::ball_ball(c.linear, 50e9, 2.0, r1, r2, 1.0, 0.0, strength)
+                        .unwrap(),
+                ),
+                _ => fj(3),
+            };
+            Some((choice, 0))
+        })
+        .unwrap();
+    }
+    let n_contacts = sim.linear_contacts().len()
+        + sim.parallel_bonds().len()
+        + sim.flat_joints().len()
+        + sim.wall_contacts().len();
+    eprintln!(
+        "{} particles, {} frictional candidates, {} parallel bonds, {} flat joints, threads {}",
+        sim.particles.len(),
+        sim.linear_contacts().len(),
+        sim.parallel_bonds().len(),
+        sim.flat_joints().len(),
+        rayon::current_num_threads()
+    );
+    // Warm up.
+    for _ in 0..5 {
+        sim.step().unwrap();
+    }
+    let t = Instant::now();
+    for _ in 0..steps {
+        sim.compute_forces().unwrap();
+    }
+    let fp = t.elapsed().as_secs_f64() / steps as f64;
+    let t = Instant::now();
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    let st = t.elapsed().as_secs_f64() / steps as f64;
+    let mem = sim.memory_use();
+    eprintln!("memory: {mem:?}");
+    println!(
+        "bond={bond} np={} contacts={n_contacts} bytes_per_particle={:.0} bytes_per_contact_of_buckets={:.0} threads={} compute_forces_ms={:.3} step_ms={:.3} updates_per_s={:.3e} rebuilds={}",
+        sim.particles.len(),
+        mem.total() as f64 / sim.particles.len() as f64,
+        (mem.linear + mem.wall + mem.parallel_bond + mem.flat_joint) as f64
+            / n_contacts.max(1) as f64,
+        rayon::current_num_threads(),
+        fp * 1e3,
+        st * 1e3,
+        n_contacts as f64 / st,
+        sim.rebuilds
+    );
+}
