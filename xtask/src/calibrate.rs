@@ -1500,4 +1500,72 @@ mod tests {
         assert!((normalised_error(69.0, (69.0, 71.0)) + 1.0).abs() < 1e-12);
         assert!(normalised_error(70.0, (69.0, 71.0)).abs() < 1e-12);
     }
+
+    /// The targets reader through the fuzzer of `gtm_io::fuzz`, seeded with the shipped file:
+    /// every input ends in targets or in an error naming the file (and the line or field).
+    fn fuzz_targets(inputs: usize) {
+        use gtm_io::fuzz::{fuzz, Check};
+        let seed = include_bytes!("../../data/targets/lac_du_bonnet.ron").to_vec();
+        let check: std::sync::Arc<Check> = std::sync::Arc::new(|b: &[u8]| {
+            let name = "fuzz_targets.ron";
+            let text = std::str::from_utf8(b).map_err(|e| gtm_core::GtmError::Io {
+                path: name.into(),
+                message: e.to_string(),
+            })?;
+            match CalibrationTargets::from_ron_str(text, name) {
+                Ok(t) => {
+                    for r in t
+                        .minerals
+                        .iter()
+                        .flat_map(|m| m.ranges())
+                        .chain(t.rock.ranges())
+                    {
+                        assert!(r.0.is_finite() && r.1.is_finite() && 0.0 < r.0 && r.0 <= r.1);
+                    }
+                    Ok(())
+                }
+                // An error that does not name the file is reported by the fuzzer as unclear.
+                Err(e) => Err(gtm_core::GtmError::Parse {
+                    file: if e.to_string().starts_with(name) {
+                        name.into()
+                    } else {
+                        String::new()
+                    },
+                    line: 0,
+                    message: e.to_string(),
+                }),
+            }
+        });
+        let s = fuzz(
+            &[seed],
+            inputs,
+            3000,
+            std::time::Duration::from_secs(20),
+            check,
+        )
+        .unwrap_or_else(|f| panic!("fuzzing the targets reader: {f}"));
+        eprintln!(
+            "targets RON {} inputs: {} accepted, {} refused, slowest {:.3} s",
+            s.inputs, s.accepted, s.refused, s.slowest_s
+        );
+        assert_eq!(s.inputs, inputs);
+        assert!(s.accepted > 0 && s.refused > 0);
+    }
+
+    #[test]
+    fn targets_reader_survives_mutated_inputs() {
+        fuzz_targets(300);
+    }
+
+    /// `cargo test --release -p xtask targets_reader -- --ignored --nocapture`
+    #[test]
+    #[ignore = "long: 10,000 inputs (GTM_FUZZ_INPUTS)"]
+    fn targets_reader_survives_mutated_inputs_long() {
+        fuzz_targets(
+            std::env::var("GTM_FUZZ_INPUTS")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(10_000),
+        );
+    }
 }

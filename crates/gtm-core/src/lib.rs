@@ -11,6 +11,7 @@
 
 pub mod contact;
 pub mod error;
+pub mod finite;
 pub mod material;
 pub mod particles;
 pub mod rng;

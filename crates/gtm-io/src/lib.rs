@@ -3,6 +3,8 @@
 //!
 //! * [`atomic`]: write to a temporary file, fsync, rename ([`write_atomic`],
 //!   [`write_json_atomic`], [`write_ron_atomic`]). Every finished result file goes through it.
+//! * [`fuzz`]: the deterministic mutation fuzzer every reader is run through
+//!   (`tests/fuzz.rs`).
 //! * [`particles_csv`]: the sphere exchange format with other DEM codes (`x,y,z,r` in metres),
 //!   bit-exact round trip.
 //! * [`vtk`]: `.vtu` point clouds (particles, crack discs) and the `.pvd` time-series index for
@@ -28,6 +30,7 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod fuzz;
 pub mod history;
 pub mod lab;
 pub mod particles_csv;
@@ -39,7 +42,8 @@ pub mod vtk;
 pub use atomic::{write_atomic, write_json_atomic, write_ron_atomic};
 pub use history::{parse_csv_table, read_csv_table, HistoryWriter};
 pub use particles_csv::{
-    parse_particles_csv, read_particles_csv, write_particles_csv, PARTICLES_CSV_HEADER,
+    parse_packing_csv, parse_particles_csv, read_packing_csv, read_particles_csv,
+    write_particles_csv, PARTICLES_CSV_HEADER,
 };
 pub use runner::{
     check_scene_file, run_scene, run_scene_file, RunOutputs, RunSummary, SceneCheck, StopReason,

@@ -14,6 +14,10 @@
 //!   before the header.
 //! * A UTF-8 byte-order mark and Windows line ends (`\r\n`) are accepted.
 //!
+//! A packing for a simulation ([`read_packing_csv`], [`parse_packing_csv`], used by scenes)
+//! must in addition have every centre outside every other sphere: coincident or heavily
+//! overlapping spheres (centres closer than the larger radius) are an error naming both lines.
+//!
 //! [`write_particles_csv`] writes numbers with Rust's shortest round-trip formatting, so
 //! write → read gives bit-identical `f64` values.
 
@@ -40,6 +44,51 @@ pub fn read_particles_csv(path: &Path) -> Result<Vec<(Vec3, Real)>> {
     parse_particles_csv(&text, &path.display().to_string())
 }
 
+/// Read a packing for a simulation: [`read_particles_csv`], then no two centres closer than the
+/// larger of their radii.
+///
+/// # Errors
+/// Those of [`read_particles_csv`]; [`GtmError::Parse`] naming the file and the line of the
+/// later sphere of the first coincident or heavily overlapping pair (the message names the
+/// other line).
+pub fn read_packing_csv(path: &Path) -> Result<Vec<(Vec3, Real)>> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, "cannot read", e))?;
+    parse_packing_csv(&text, &path.display().to_string())
+}
+
+/// [`parse_particles_csv`] of a packing for a simulation (see [`read_packing_csv`]).
+///
+/// # Errors
+/// As [`read_packing_csv`].
+///
+/// ```
+/// let e = gtm_io::particles_csv::parse_packing_csv("x,y,z,r\n0,0,0,1\n0,0,0.5,1\n", "p.csv");
+/// assert!(e.unwrap_err().to_string().starts_with("p.csv:3:"));
+/// ```
+pub fn parse_packing_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, Real)>> {
+    let (out, line_of) = parse_rows(text, source_name)?;
+    if let Some((a, b)) = heavy_overlap(&out) {
+        let ((xa, ra), (xb, rb)) = (out[a], out[b]);
+        let d = (xa - xb).length();
+        return Err(GtmError::Parse {
+            file: source_name.to_string(),
+            line: line_of[b],
+            message: format!(
+                "the sphere of this line (radius {rb:e} m) and that of line {} (radius {ra:e} m) \
+                 {}: their centres are {d:e} m apart, less than the larger radius; a packing \
+                 has each centre outside every other sphere",
+                line_of[a],
+                if d == 0.0 {
+                    "coincide"
+                } else {
+                    "overlap heavily"
+                },
+            ),
+        });
+    }
+    Ok(out)
+}
+
 /// Parse particle CSV text; `source_name` names the source in error messages (usually the path).
 ///
 /// # Errors
@@ -57,6 +106,11 @@ pub fn read_particles_csv(path: &Path) -> Result<Vec<(Vec3, Real)>> {
 /// assert!(err.to_string().starts_with("pack.csv:2:"));
 /// ```
 pub fn parse_particles_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, Real)>> {
+    parse_rows(text, source_name).map(|(v, _)| v)
+}
+
+/// The spheres and the 1-based line of each.
+fn parse_rows(text: &str, source_name: &str) -> Result<(Vec<(Vec3, Real)>, Vec<usize>)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, message: String| GtmError::Parse {
         file: source_name.to_string(),
@@ -93,6 +147,7 @@ pub fn parse_particles_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, R
 
     // Rows.
     let mut out = Vec::new();
+    let mut line_of = Vec::new();
     for (line_no, line) in lines {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         let mut v = [0.0; 4];
@@ -131,8 +186,57 @@ pub fn parse_particles_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, R
             ));
         }
         out.push((Vec3::new(v[0], v[1], v[2]), r));
+        line_of.push(line_no);
     }
-    Ok(out)
+    Ok((out, line_of))
+}
+
+/// The first pair `(i, j)`, `i < j` by `j` then `i`, of spheres whose centres are closer than
+/// the larger of their radii (coincident or heavily overlapping: the centre of one lies inside
+/// the other). A uniform grid of cells of the largest diameter: linear in the number of
+/// spheres for a packing.
+fn heavy_overlap(spheres: &[(Vec3, Real)]) -> Option<(usize, usize)> {
+    use std::collections::HashMap;
+    let r_max = spheres.iter().map(|s| s.1).fold(0.0, Real::max);
+    if spheres.len() < 2 || !(r_max > 0.0 && r_max.is_finite()) {
+        return None;
+    }
+    let cell = 2.0 * r_max;
+    let key = |x: Vec3| {
+        let q = (x / cell).floor();
+        // Far coordinates saturate into the outermost cells: still correct, only slower.
+        [q.x as i64, q.y as i64, q.z as i64]
+    };
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    let mut found: Option<(usize, usize)> = None;
+    for (j, &(x, r)) in spheres.iter().enumerate() {
+        let k = key(x);
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    let c = [
+                        k[0].saturating_add(dx),
+                        k[1].saturating_add(dy),
+                        k[2].saturating_add(dz),
+                    ];
+                    for &i in grid.get(&c).into_iter().flatten() {
+                        let (xi, ri) = spheres[i];
+                        let lim = ri.max(r);
+                        if (x - xi).length_squared() < lim * lim
+                            && found.is_none_or(|(fi, fj)| (j, i) < (fj, fi))
+                        {
+                            found = Some((i, j));
+                        }
+                    }
+                }
+            }
+        }
+        if found.is_some() {
+            return found;
+        }
+        grid.entry(k).or_default().push(j);
+    }
+    None
 }
 
 /// Format a real number so that parsing it back gives the identical `f64`.
@@ -193,7 +297,7 @@ mod tests {
 
     /// Unpack a Parse error into (line, message); panic otherwise.
     fn parse_err(text: &str) -> (String, usize, String) {
-        match parse_particles_csv(text, "in.csv") {
+        match parse_packing_csv(text, "in.csv") {
             Err(GtmError::Parse {
                 file,
                 line,
@@ -201,6 +305,23 @@ mod tests {
             }) => (file, line, message),
             other => panic!("expected a Parse error for {text:?}, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn coincident_and_heavily_overlapping_spheres_name_both_lines() {
+        // Touching and slightly overlapping spheres (a packing) are fine.
+        let ok = "x,y,z,r\n0,0,0,1e-3\n2e-3,0,0,1e-3\n0,1.9e-3,0,1e-3\n";
+        assert_eq!(parse_particles_csv(ok, "p.csv").unwrap().len(), 3);
+        let (file, line, msg) = parse_err("x,y,z,r\n0,0,0,1e-3\n5e-3,0,0,1e-3\n# c\n0,0,0,1e-3\n");
+        assert_eq!((file.as_str(), line), ("in.csv", 5));
+        assert!(msg.contains("line 2") && msg.contains("coincide"), "{msg}");
+        // The centre of the small sphere inside the large one.
+        let (_, line, msg) = parse_err("x,y,z,r\n0,0,0,1e-3\n1e-2,0,0,1e-3\n0,0,0.9e-3,0.2e-3\n");
+        assert_eq!(line, 4);
+        assert!(
+            msg.contains("line 2") && msg.contains("overlap heavily"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -72,7 +72,10 @@ use gtm_sim::{SimSettings, Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::io_err;
-use crate::particles_csv::read_particles_csv;
+use crate::particles_csv::read_packing_csv;
+
+/// Most particles a scene may generate (`particles.count`): about 50 GB with their contacts.
+pub const MAX_GENERATED_PARTICLES: usize = 100_000_000;
 
 /// A scene: everything needed to build and run one simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -475,12 +478,32 @@ fn require_box(prefix: &str, min: Vec3, max: Vec3) -> Result<()> {
     Ok(())
 }
 
+/// Largest dashpot ratio β of a scene (100 times critical damping): the time-step estimate
+/// scales the stiffness by `1/(√(1+β²) − β)²`, which loses its precision for larger β (and is
+/// infinite, a time step of 0, from β ≈ 1e8).
+pub const MAX_DAMPING_RATIO: Real = 100.0;
+
+fn require_damping(field: &str, beta: Real) -> Result<()> {
+    require_non_negative(field, beta)?;
+    if beta > MAX_DAMPING_RATIO {
+        return Err(GtmError::invalid(
+            field,
+            beta,
+            format!(
+                "must be at most {MAX_DAMPING_RATIO} (times critical damping): the time-step \
+                 estimate is not reliable above"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn require_contact(prefix: &str, e: Real, k: Real, mu: Real, bn: Real, bs: Real) -> Result<()> {
     require_positive(&format!("{prefix}.effective_modulus_pa"), e)?;
     require_positive(&format!("{prefix}.stiffness_ratio"), k)?;
     require_non_negative(&format!("{prefix}.friction"), mu)?;
-    require_non_negative(&format!("{prefix}.normal_damping_ratio"), bn)?;
-    require_non_negative(&format!("{prefix}.shear_damping_ratio"), bs)
+    require_damping(&format!("{prefix}.normal_damping_ratio"), bn)?;
+    require_damping(&format!("{prefix}.shear_damping_ratio"), bs)
 }
 
 fn require_material_index(field: &str, m: usize, n: usize) -> Result<()> {
@@ -526,6 +549,14 @@ impl Scene {
         }
         for (k, m) in self.materials.iter().enumerate() {
             m.validate(&format!("materials[{k}]"))?;
+            require_damping(
+                &format!("materials[{k}].normal_damping_ratio"),
+                m.normal_damping_ratio,
+            )?;
+            require_damping(
+                &format!("materials[{k}].shear_damping_ratio"),
+                m.shear_damping_ratio,
+            )?;
         }
         let nm = self.materials.len();
         match &self.particles {
@@ -539,11 +570,14 @@ impl Scene {
             } => {
                 let Region::Box { min_m, max_m } = region;
                 require_box("particles.region", *min_m, *max_m)?;
-                if *count == 0 {
+                if *count == 0 || *count > MAX_GENERATED_PARTICLES {
                     return Err(GtmError::invalid(
                         "particles.count",
                         count,
-                        "must be at least 1",
+                        format!(
+                            "must be at least 1 and at most {MAX_GENERATED_PARTICLES} (a larger \
+                             cloud would not fit in memory)"
+                        ),
                     ));
                 }
                 require_positive("particles.radius_min_m", *radius_min_m)?;
@@ -743,7 +777,7 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         }
         Particles::Csv { path, material } => {
             let p = resolve_path(scene_dir, path);
-            let spheres = read_particles_csv(&p)?;
+            let spheres = read_packing_csv(&p)?;
             if spheres.is_empty() {
                 return Err(GtmError::invalid(
                     "particles.path",
@@ -779,12 +813,45 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
             wall
         })
         .collect();
-    Simulation::new(
+    let sim = Simulation::new(
         store,
         scene.materials.clone(),
         walls,
         scene.run.settings.to_sim(),
-    )
+    )?;
+    // A servo needs the stress it controls: an automatic area of 0 leaves it blind.
+    let specs = scene.wall_specs();
+    for (k, w) in sim.walls.iter().enumerate() {
+        let servo = matches!(w.motion, WallMotion::Servo { .. });
+        if servo
+            && w.area == WallArea::Auto
+            && w.current_area.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
+            let box_walls = scene.box_walls.is_some();
+            let field = if box_walls && k < BOX_WALL_NAMES.len() {
+                "box_walls.motion".to_string()
+            } else {
+                let n = if box_walls { BOX_WALL_NAMES.len() } else { 0 };
+                format!("walls[{}].stress_area_m2", k - n)
+            };
+            return Err(GtmError::invalid(
+                field,
+                format!("{} (automatic area {} m²)", specs[k].name, w.current_area),
+                "the servo wall's stress area cannot be determined from the other walls (an \
+                 automatic area needs the opposing plane pairs across it, or a cylinder wall); \
+                 give `stress_area_m2`",
+            ));
+        }
+    }
+    if !(sim.dt.is_finite() && sim.dt > 0.0) {
+        return Err(GtmError::invalid(
+            "run.settings",
+            format!("time step {:e} s", sim.dt),
+            "the scene gives no usable time step: a contact is infinitely stiff (check the \
+             moduli and radii of materials and walls)",
+        ));
+    }
+    Ok(sim)
 }
 
 #[cfg(test)]
@@ -829,6 +896,41 @@ mod tests {
             Ok(s) => panic!("expected an error, got {s:?}"),
             Err(e) => e,
         }
+    }
+
+    #[test]
+    fn a_servo_platen_without_a_stress_area_is_an_error() {
+        // Two plane platens and no other walls: nothing bounds the automatic area.
+        let platens = |area: &str| {
+            format!(
+                r#"Scene(name: "p", seed: 1,
+    materials: [(name: "m", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3)],
+    particles: {GEN},
+    walls: [
+        (name: "bottom", shape: Plane(point_m: (0, 0, 0), inward_normal: (0, 0, 1)),
+         effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.0, motion: Fixed),
+        (name: "top", shape: Plane(point_m: (0, 0, 0.004), inward_normal: (0, 0, -1)),
+         effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.0,
+         motion: Servo(target_stress_pa: 1.0e4, relaxation: 0.5, max_speed_m_s: 0.5){area}),
+    ],
+    run: (steps: 10),
+)"#
+            )
+        };
+        let t = TempDir::new("scene_area");
+        let scene = parse_scene(&platens(""), "p.ron").unwrap();
+        let e = build_simulation(&scene, t.path()).unwrap_err();
+        match &e {
+            GtmError::InvalidInput { field, value, .. } => {
+                assert_eq!(field, "walls[1].stress_area_m2");
+                assert!(value.contains("top"), "{value}");
+            }
+            other => panic!("expected InvalidInput, got {other:?}"),
+        }
+        // With the area given, or a fixed wall without one, it builds.
+        let scene = parse_scene(&platens(", stress_area_m2: 1.6e-5"), "p.ron").unwrap();
+        let sim = build_simulation(&scene, t.path()).unwrap();
+        assert_eq!(sim.walls[1].area, WallArea::Fixed(1.6e-5));
     }
 
     #[test]

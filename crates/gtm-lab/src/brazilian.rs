@@ -138,6 +138,41 @@ pub struct BrazilianRun {
 }
 
 impl BrazilianRun {
+    /// Check a run restored from a checkpoint against its simulation `sim` (as
+    /// [`crate::UniaxialRun::check_resumable`]): platens that are walls of `sim`, a positive
+    /// disc size, per-sample series of one length.
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming the field.
+    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::samples::check;
+        if self.settings.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "brazilian.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        check::wall("brazilian.bottom", self.bottom, sim)?;
+        check::wall("brazilian.top", self.top, sim)?;
+        check::positive("brazilian.diameter", self.diameter)?;
+        check::positive("brazilian.thickness", self.thickness)?;
+        if !self.load.is_finite() || self.load.length() == 0.0 {
+            return Err(GtmError::invalid(
+                "brazilian.load",
+                self.load,
+                "must be a finite non-zero direction",
+            ));
+        }
+        let n = self.log.check("brazilian.log", sim)?;
+        check::lengths(
+            "brazilian.disp/force/log",
+            &[self.disp.len(), self.force.len(), n],
+        )
+    }
+}
+
+impl BrazilianRun {
     /// Check the settings, measure the disc and place the platens (see [`run_brazilian`]).
     ///
     /// # Errors

@@ -35,6 +35,33 @@ fn mean_z(p: &ParticleStore, ids: &[usize]) -> Real {
 }
 
 impl StrainGauges {
+    /// Check gauges restored from a checkpoint against the simulation `sim`: every particle is
+    /// one of `sim`, no gauge is empty, the reference lengths are positive. Errors name
+    /// `{field}.lower[k]`, ...
+    pub(crate) fn check_resumable(&self, field: &str, sim: &gtm_sim::Simulation) -> Result<()> {
+        use crate::samples::check;
+        check::particles(&format!("{field}.lower"), self.lower.iter().copied(), sim)?;
+        check::particles(&format!("{field}.upper"), self.upper.iter().copied(), sim)?;
+        check::particles(
+            &format!("{field}.lateral"),
+            self.lateral.iter().map(|&(i, _)| i),
+            sim,
+        )?;
+        for (k, &(_, rho0)) in self.lateral.iter().enumerate() {
+            check::positive(&format!("{field}.lateral[{k}].1"), rho0)?;
+        }
+        if !(self.length0.is_finite() && self.length0 != 0.0) {
+            return Err(GtmError::invalid(
+                format!("{field}.length0"),
+                self.length0,
+                "must be a finite non-zero length",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl StrainGauges {
     /// Place the gauges on the particles of `p` (module docs) and zero them.
     ///
     /// # Errors

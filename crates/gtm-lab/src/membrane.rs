@@ -58,6 +58,32 @@ pub struct Membrane {
 }
 
 impl Membrane {
+    /// Check a membrane restored from a checkpoint against the simulation `sim`: its members
+    /// are particles of `sim` with weights in (0, 1], its reference sizes are positive.
+    pub(crate) fn check_resumable(&self, field: &str, sim: &gtm_sim::Simulation) -> Result<()> {
+        use crate::samples::check;
+        check::particles(
+            &format!("{field}.members"),
+            self.members.iter().map(|&(i, _)| i),
+            sim,
+        )?;
+        for (k, &(_, w)) in self.members.iter().enumerate() {
+            gtm_core::error::require_range(&format!("{field}.members[{k}].1"), w, 0.0, 1.0)?;
+        }
+        check::positive(&format!("{field}.radius0"), self.radius0)?;
+        check::positive(&format!("{field}.jacket0"), self.jacket0)?;
+        if !self.centre.is_finite() {
+            return Err(GtmError::invalid(
+                format!("{field}.centre"),
+                self.centre,
+                "must be finite",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Membrane {
     /// Drape the membrane over the lateral surface of the particles in `p` between the platens at
     /// `z_bottom` and `z_top` \[m\] (module docs); `ext` is the specimen's extent.
     ///

@@ -2,7 +2,7 @@
 //! since the start, the time, the step counter and the force means of the quasi-static check.
 
 use crate::analysis::{post_peak_below, quasi_static, QuasiStatic, DEFAULT_QUASI_STATIC_LIMIT};
-use gtm_core::{Real, Result};
+use gtm_core::{GtmError, Real, Result};
 use gtm_sim::Simulation;
 use serde::{Deserialize, Serialize};
 
@@ -51,5 +51,94 @@ impl SampleLog {
     pub fn quasi_static(&self) -> Result<QuasiStatic> {
         let (fu, fc): (Vec<Real>, Vec<Real>) = self.means.iter().copied().unzip();
         quasi_static(&fu, &fc, DEFAULT_QUASI_STATIC_LIMIT)
+    }
+}
+
+/// Checks of a run state restored from a checkpoint against its simulation: errors are
+/// [`GtmError::InvalidInput`] naming the field of the run state.
+pub(crate) mod check {
+    use super::*;
+
+    /// `w` indexes a wall of `sim`.
+    pub fn wall(field: &str, w: usize, sim: &Simulation) -> Result<()> {
+        if w < sim.walls.len() {
+            Ok(())
+        } else {
+            Err(GtmError::invalid(
+                field,
+                w,
+                format!("the simulation has {} walls", sim.walls.len()),
+            ))
+        }
+    }
+
+    /// `ids` is a non-empty list of particles of `sim`.
+    pub fn particles(
+        field: &str,
+        ids: impl ExactSizeIterator<Item = usize>,
+        sim: &Simulation,
+    ) -> Result<()> {
+        let n = sim.particles.len();
+        if ids.len() == 0 {
+            return Err(GtmError::invalid(
+                field,
+                "[]",
+                "must name at least one particle",
+            ));
+        }
+        for (k, i) in ids.enumerate() {
+            if i >= n {
+                return Err(GtmError::invalid(
+                    format!("{field}[{k}]"),
+                    i,
+                    format!("the simulation has {n} particles"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The per-sample series `lens` (named by `field`) have one length.
+    pub fn lengths(field: &str, lens: &[usize]) -> Result<()> {
+        if lens.windows(2).all(|w| w[0] == w[1]) {
+            Ok(())
+        } else {
+            Err(GtmError::invalid(
+                field,
+                format!("{lens:?}"),
+                "every per-sample series must have the same length",
+            ))
+        }
+    }
+
+    /// `v` is finite and > 0.
+    pub fn positive(field: &str, v: Real) -> Result<()> {
+        gtm_core::error::require_positive(field, v)
+    }
+}
+
+impl SampleLog {
+    /// The number of samples, after checking that the series agree with each other and with
+    /// the breaks of `sim` (for a run state restored from a checkpoint).
+    pub fn check(&self, field: &str, sim: &Simulation) -> Result<usize> {
+        let n = self.times.len();
+        check::lengths(
+            &format!("{field}.cracks/times/sample_step/means"),
+            &[
+                self.cracks.len(),
+                n,
+                self.sample_step.len(),
+                self.means.len(),
+            ],
+        )?;
+        let total = sim.breaks.total();
+        if self.breaks0 > total || self.cracks.iter().any(|&c| c > total - self.breaks0) {
+            return Err(GtmError::invalid(
+                format!("{field}.breaks0"),
+                self.breaks0,
+                format!("the simulation counts {total} breaks"),
+            ));
+        }
+        Ok(n)
     }
 }

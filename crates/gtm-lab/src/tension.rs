@@ -117,6 +117,34 @@ pub struct TensionRun {
 }
 
 impl TensionRun {
+    /// Check a run restored from a checkpoint against its simulation `sim` (as
+    /// [`crate::UniaxialRun::check_resumable`]): grips on particles of `sim`, positive length
+    /// and area, per-sample series of one length.
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming the field.
+    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::samples::check;
+        if self.settings.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "tension.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        check::particles("tension.bottom", self.bottom.iter().copied(), sim)?;
+        check::particles("tension.top", self.top.iter().copied(), sim)?;
+        check::positive("tension.l0", self.l0)?;
+        check::positive("tension.area", self.area)?;
+        let n = self.log.check("tension.log", sim)?;
+        check::lengths(
+            "tension.strain/stress/log",
+            &[self.strain.len(), self.stress.len(), n],
+        )
+    }
+}
+
+impl TensionRun {
     /// Check the settings and take hold of the grip layers (see [`run_direct_tension`]).
     ///
     /// # Errors

@@ -218,6 +218,45 @@ fn plane_z(w: &Wall) -> Real {
 }
 
 impl TriaxialRun {
+    /// Check a run restored from a checkpoint against its simulation `sim` (as
+    /// [`crate::UniaxialRun::check_resumable`]): the platens and the lateral wall are walls of
+    /// `sim`, the membrane and the gauges lie on its particles, the axial stage's series have
+    /// one length.
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming the field.
+    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::samples::check;
+        check::wall("triaxial.bottom", self.bottom, sim)?;
+        check::wall("triaxial.top", self.top, sim)?;
+        match &self.lateral {
+            Lateral::Wall(w) => check::wall("triaxial.lateral.Wall", *w, sim)?,
+            Lateral::Membrane(m) => m.check_resumable("triaxial.lateral.Membrane", sim)?,
+        }
+        self.gauges.check_resumable("triaxial.gauges", sim)?;
+        if let Some(a) = &self.axial {
+            check::positive("triaxial.axial.h0", a.h0)?;
+            check::positive("triaxial.axial.rw0", a.rw0)?;
+            let n = a.log.check("triaxial.axial.log", sim)?;
+            check::lengths(
+                "triaxial.axial.ea/el/s1/q/conf/gauge_ea/gauge_el/log",
+                &[
+                    a.ea.len(),
+                    a.el.len(),
+                    a.s1.len(),
+                    a.q.len(),
+                    a.conf.len(),
+                    a.gauge_ea.len(),
+                    a.gauge_el.len(),
+                    n,
+                ],
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl TriaxialRun {
     /// Check the settings, place the confinement, the platens and the gauges (module docs).
     ///
     /// # Errors

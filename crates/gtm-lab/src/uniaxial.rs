@@ -157,6 +157,35 @@ pub struct UniaxialRun {
 }
 
 impl UniaxialRun {
+    /// Check a run restored from a checkpoint against its simulation `sim` before it goes on:
+    /// valid settings, platens that are walls of `sim`, gauges on its particles, per-sample
+    /// series of one length. Errors name the field (`uniaxial.top`, `gauges.lower[3]`).
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming the field.
+    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::samples::check;
+        self.settings.validate()?;
+        check::wall("uniaxial.bottom", self.bottom, sim)?;
+        check::wall("uniaxial.top", self.top, sim)?;
+        check::positive("uniaxial.h0", self.h0)?;
+        check::positive("uniaxial.r0", self.r0)?;
+        self.gauges.check_resumable("uniaxial.gauges", sim)?;
+        let n = self.log.check("uniaxial.log", sim)?;
+        check::lengths(
+            "uniaxial.ea/el/sa/gauge_ea/log",
+            &[
+                self.ea.len(),
+                self.el.len(),
+                self.sa.len(),
+                self.gauge_ea.len(),
+                n,
+            ],
+        )
+    }
+}
+
+impl UniaxialRun {
     /// Check the settings, place the platens and the gauges (see [`run_uniaxial`]).
     ///
     /// # Errors

@@ -7,6 +7,7 @@
 pub mod bucket;
 pub mod cracks;
 pub mod energy;
+pub mod envelope;
 pub mod packing;
 pub mod scatter;
 pub mod sim;
@@ -17,5 +18,5 @@ pub use energy::EnergyLedger;
 /// The reference relaxed packing (re-exported from `gtm-geom`).
 pub use gtm_geom::samples;
 pub use scatter::StrengthScatter;
-pub use sim::{BondCandidate, BondChoice, Sample, SimSettings, Simulation};
+pub use sim::{BondCandidate, BondChoice, Sample, SimSettings, Simulation, SIM_MAGIC};
 pub use wall::{Wall, WallArea};

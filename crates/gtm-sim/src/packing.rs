@@ -102,12 +102,34 @@ pub fn random_box_packing(
     let v_box = extent.x * extent.y * extent.z;
     let v_spheres: Real = radii.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
     let s = (solid_fraction * v_box / v_spheres).cbrt();
+    if !(v_box.is_finite() && v_spheres.is_finite() && s.is_finite() && s > 0.0) {
+        return Err(GtmError::invalid(
+            "particles.radius_max_m",
+            radius_max,
+            format!(
+                "the radii and the box (volume {v_box:e} m³) give no finite volume of spheres \
+                 ({v_spheres:e} m³) to scale to the solid fraction: use sizes of a physical \
+                 specimen"
+            ),
+        ));
+    }
     if s < 1.0 {
         for r in &mut radii {
             *r *= s;
         }
     }
     let r_max = radii.iter().copied().fold(0.0, Real::max);
+    let r_min = radii.iter().copied().fold(Real::INFINITY, Real::min);
+    if !(r_min.is_normal() && r_max.is_finite()) {
+        return Err(GtmError::invalid(
+            "particles.radius_min_m",
+            radius_min,
+            format!(
+                "the radii scaled to the solid fraction span {r_min:e} to {r_max:e} m: too \
+                 small to be represented; use sizes of a physical specimen"
+            ),
+        ));
+    }
     for (c, e) in ["x", "y", "z"].iter().zip(extent.to_array()) {
         if 2.0 * r_max >= e {
             return Err(GtmError::invalid(

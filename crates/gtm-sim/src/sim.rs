@@ -27,6 +27,9 @@ use gtm_integrate::{critical_timestep, density_scaling, leapfrog_with, MotionSet
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+mod restore;
+pub use restore::SIM_MAGIC;
+
 /// Steps between two energy-balance checks of a run above the stable time-step limit.
 pub const ENERGY_WATCH_INTERVAL: u64 = 10;
 /// Largest relative energy-balance error `|H − H0 + D − W| / (|W| + D)` tolerated above the
@@ -623,22 +626,23 @@ impl Simulation {
         Ok(())
     }
 
-    /// Serialise the whole state (binary, exact).
+    /// Serialise the whole state (binary, exact), in the envelope of [`crate::envelope`] with
+    /// the magic [`SIM_MAGIC`].
     pub fn checkpoint(&self) -> Result<Vec<u8>> {
-        bincode::serialize(self).map_err(|e| GtmError::Io {
-            path: "checkpoint".into(),
-            message: e.to_string(),
-        })
+        crate::envelope::encode(SIM_MAGIC, self, "checkpoint")
     }
 
     /// Restore a simulation from [`Simulation::checkpoint`] bytes.
+    ///
+    /// # Errors
+    /// [`GtmError::Parse`] (file `checkpoint`) when the bytes are not a checkpoint of this
+    /// version, are truncated or damaged (checksum) or do not decode;
+    /// [`GtmError::InvalidInput`] naming the place (`checkpoint: fjoint.pairs[3]`) when the
+    /// decoded state is inconsistent (an index out of range, arrays of different lengths, a
+    /// NaN, an invalid parameter); the errors of the time-step check.
     pub fn from_checkpoint(bytes: &[u8]) -> Result<Self> {
-        let mut sim: Simulation = bincode::deserialize(bytes).map_err(|e| GtmError::Parse {
-            file: "checkpoint".into(),
-            line: 0,
-            message: format!("not a gtm checkpoint of this version: {e}"),
-        })?;
-        sim.particles.validate()?;
+        let mut sim: Simulation = crate::envelope::decode(SIM_MAGIC, bytes, "checkpoint")?;
+        sim.check_restored()?;
         sim.restore_derived()?;
         Ok(sim)
     }

@@ -1,7 +1,8 @@
 //! The specimen cache: a generated specimen stored under its [`gtm_texture::cache_key`] and
 //! loaded instead of generating it again.
 //!
-//! One file per specimen, `specimen-<key as 16 hex digits>.bin`, holding (bincode) the format
+//! One file per specimen, `specimen-<key as 16 hex digits>.bin`, holding (bincode, in the
+//! checksummed envelope of [`gtm_sim::envelope`] with the magic [`CACHE_MAGIC`]) the format
 //! version, the key, the RON text of `(rock, spec)` (compared on loading, so that a hash
 //! collision or an edited file can never hand back the wrong specimen), the exact
 //! [`Simulation::checkpoint`] of the bonded specimen, its statistics, contact classes and grain
@@ -16,10 +17,17 @@ use gtm_texture::texture::Seed;
 use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::{io_err, write_atomic};
+use crate::atomic::write_atomic;
 
 /// Version of the cache file layout (bumped when it changes).
-pub const CACHE_FORMAT: u32 = 1;
+pub const CACHE_FORMAT: u32 = 2;
+
+/// Class tags of a cache file are below this (the texture gives `s + s(s+1)/2` classes for `s`
+/// minerals).
+const MAX_CLASS_TAG: u32 = 1 << 16;
+
+/// Magic of a cache file.
+pub const CACHE_MAGIC: &[u8; 8] = b"GTMSPC02";
 
 /// Where a specimen came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -67,10 +75,17 @@ pub fn cache_file(cache_dir: &Path, rock: &Rock, spec: &SpecimenSpec) -> PathBuf
 /// unreadable, of another format or of other inputs.
 pub fn load_cached(path: &Path, rock: &Rock, spec: &SpecimenSpec) -> Option<Specimen> {
     let bytes = std::fs::read(path).ok()?;
-    let c: CachedSpecimen = bincode::deserialize(&bytes).ok()?;
+    decode_cached(&bytes, rock, spec)
+}
+
+/// [`load_cached`] from the bytes of a cache file.
+pub(crate) fn decode_cached(bytes: &[u8], rock: &Rock, spec: &SpecimenSpec) -> Option<Specimen> {
+    let c: CachedSpecimen = gtm_sim::envelope::decode(CACHE_MAGIC, bytes, "cache").ok()?;
     if c.format != CACHE_FORMAT
         || c.key != cache_key(rock, spec)
         || c.inputs_ron != inputs_ron(rock, spec)
+        // Class tags index the class names (`class_names`): bounded, not a huge allocation.
+        || c.classes.iter().any(|k| k.tag >= MAX_CLASS_TAG)
     {
         return None;
     }
@@ -102,7 +117,7 @@ pub fn store_cached(
         classes: specimen.classes.clone(),
         seeds: specimen.seeds.clone(),
     };
-    let bytes = bincode::serialize(&c).map_err(|e| io_err(path, "cannot serialise", e))?;
+    let bytes = gtm_sim::envelope::encode(CACHE_MAGIC, &c, &path.display().to_string())?;
     write_atomic(path, &bytes)
 }
 

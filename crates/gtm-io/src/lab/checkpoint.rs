@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_lab::{BrazilianRun, TensionRun, TriaxialRun, UniaxialRun};
-use gtm_sim::Simulation;
+use gtm_sim::{envelope, Simulation};
 use serde::{Deserialize, Serialize};
 
 use super::RunRecord;
@@ -79,11 +79,12 @@ pub(crate) fn inputs_of(record: &RunRecord) -> Result<String> {
     })
 }
 
+/// Magic of a test checkpoint file (format version 1), in the envelope of
+/// [`gtm_sim::envelope`].
+pub const TEST_CHECKPOINT_MAGIC: &[u8; 8] = b"GTMLAB01";
+
 pub(crate) fn write(path: &Path, ck: &TestCheckpoint) -> Result<()> {
-    let bytes = bincode::serialize(ck).map_err(|e| GtmError::Io {
-        path: path.display().to_string(),
-        message: format!("cannot encode the checkpoint: {e}"),
-    })?;
+    let bytes = envelope::encode(TEST_CHECKPOINT_MAGIC, ck, &path.display().to_string())?;
     write_atomic(path, &bytes)
 }
 
@@ -97,21 +98,122 @@ pub(crate) fn read(path: &Path, inputs: &str) -> Result<(TestCheckpoint, Simulat
         path: path.display().to_string(),
         message: format!("cannot read the checkpoint: {e}"),
     })?;
-    let ck: TestCheckpoint = bincode::deserialize(&bytes).map_err(|e| GtmError::Parse {
-        file: path.display().to_string(),
-        line: 0,
-        message: format!("not a gtm test checkpoint of this version: {e}"),
-    })?;
+    decode(&bytes, &path.display().to_string(), inputs)
+}
+
+/// [`read`] from bytes; `source` names the file in errors.
+pub(crate) fn decode(
+    bytes: &[u8],
+    source: &str,
+    inputs: &str,
+) -> Result<(TestCheckpoint, Simulation)> {
+    let ck: TestCheckpoint =
+        envelope::decode(TEST_CHECKPOINT_MAGIC, bytes, source).map_err(|e| match e {
+            GtmError::Parse {
+                file,
+                line,
+                message,
+            } => GtmError::Parse {
+                file,
+                line,
+                message: format!("not a gtm test checkpoint of this version: {message}"),
+            },
+            e => e,
+        })?;
     if ck.inputs != inputs {
         return Err(GtmError::invalid(
             "--resume",
-            path.display(),
+            source,
             "the checkpoint was written for other inputs (rock, specimen, protocol, analysis or \
              version); run without --resume to start again",
         ));
     }
-    let sim = Simulation::from_checkpoint(&ck.sim)?;
+    let in_file = |e: GtmError| match e {
+        GtmError::Parse { line, message, .. } => GtmError::Parse {
+            file: source.to_string(),
+            line,
+            message,
+        },
+        GtmError::InvalidInput {
+            field,
+            value,
+            reason,
+        } => GtmError::InvalidInput {
+            field: format!("{source}: {field}"),
+            value,
+            reason,
+        },
+        e => e,
+    };
+    let sim = Simulation::from_checkpoint(&ck.sim).map_err(in_file)?;
+    ck.check(&sim).map_err(in_file)?;
     Ok((ck, sim))
+}
+
+impl TestCheckpoint {
+    /// Check the test's part of the checkpoint against its simulation `sim`.
+    fn check(&self, sim: &Simulation) -> Result<()> {
+        let bad = |field: &str, value: String, reason: String| {
+            GtmError::invalid(format!("checkpoint: {field}"), value, reason)
+        };
+        if let Some(path) = gtm_core::finite::first_nan(self) {
+            return Err(bad(&path, "NaN".into(), "a checkpoint holds no NaN".into()));
+        }
+        let n = sim.particles.len();
+        if self.initial.len() != n {
+            return Err(bad(
+                "initial",
+                self.initial.len().to_string(),
+                format!("must hold one position per particle ({n})"),
+            ));
+        }
+        if let Some(i) = self.initial.iter().position(|x| !x.is_finite()) {
+            return Err(bad(
+                &format!("initial[{i}]"),
+                self.initial[i].to_string(),
+                "must be finite".into(),
+            ));
+        }
+        if self.cracks0 > sim.cracks.len() {
+            return Err(bad(
+                "cracks0",
+                self.cracks0.to_string(),
+                format!("the simulation holds {} cracks", sim.cracks.len()),
+            ));
+        }
+        if !(self.t_start.is_finite() && self.t_start <= sim.time) {
+            return Err(bad(
+                "t_start",
+                self.t_start.to_string(),
+                format!("must be finite and at most the simulated time {}", sim.time),
+            ));
+        }
+        if !(self.elapsed_s.is_finite() && self.elapsed_s >= 0.0) {
+            return Err(bad(
+                "elapsed_s",
+                self.elapsed_s.to_string(),
+                "must be a finite number >= 0".into(),
+            ));
+        }
+        match &self.run {
+            RunState::Uniaxial(r) => r.check_resumable(sim),
+            RunState::Triaxial(r) => r.check_resumable(sim),
+            RunState::Tension(r) => r.check_resumable(sim),
+            RunState::Brazilian(r) => r.check_resumable(sim),
+        }
+        .map_err(|e| match e {
+            GtmError::InvalidInput {
+                field,
+                value,
+                reason,
+            } => GtmError::InvalidInput {
+                field: format!("checkpoint: run.{field}"),
+                value,
+                reason,
+            },
+            e => e,
+        })
+    }
 }
 
 /// Writes the checkpoints of one test run at most every `interval_s` of wall time.
@@ -148,5 +250,286 @@ impl Saver {
         write(&self.path, &ck)?;
         self.last = std::time::Instant::now();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The test checkpoint reader through the fuzzer of [`crate::fuzz`]: checkpoints of the four
+    //! protocols half-way on a small flat-jointed cylinder, mutated as read and mutated then
+    //! sealed again (so that the content reaches the decoder and the checks against the
+    //! simulation); every accepted checkpoint is resumed for a few steps and finished. The long
+    //! run (`GTM_FUZZ_INPUTS`, default 10,000 per form) is ignored:
+    //! `cargo test --release -p gtm-io --lib lab::checkpoint -- --ignored --nocapture`.
+
+    use super::*;
+    use crate::fuzz::{fuzz, Check};
+    use gtm_contact::BondStrength;
+    use gtm_core::material::Material;
+    use gtm_core::particles::ParticleStore;
+    use gtm_lab::{
+        BrazilianSettings, Confinement, DiscAxis, TensionSettings, TriaxialSettings,
+        UniaxialSettings,
+    };
+    use gtm_sim::SimSettings;
+    use std::sync::Arc;
+    use std::time::Duration;
+
+    const INPUTS: &str = "test inputs";
+
+    /// A flat-jointed cylinder of about 150 particles (3 x 6 mm).
+    fn cylinder() -> Simulation {
+        let size = Vec3::new(3.0, 3.0, 6.0) * 1e-3;
+        let (pos, rad) = gtm_geom::samples::relaxed_box_packing(220, size, 0.25e-3, 0.4e-3, 9, 30);
+        let axis = Vec3::new(1.5e-3, 1.5e-3, 0.0);
+        let mut p = ParticleStore::new();
+        for (x, r) in pos.iter().zip(&rad) {
+            let d = *x - axis;
+            if (d.x * d.x + d.y * d.y).sqrt() + r <= 1.5e-3 {
+                p.push(*x, *r, 2650.0, 0).unwrap();
+            }
+        }
+        let mat = Material {
+            name: "rock".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: 20e9,
+            stiffness_ratio: 1.5,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        let settings = SimSettings {
+            local_damping: 0.7,
+            record_cracks: true,
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
+        let strength = BondStrength::new(3e6, 9e6, 30f64.to_radians()).unwrap();
+        sim.install_uniform_flat_joints(0.02e-3, 20e9, 1.5, 0.5, strength)
+            .unwrap();
+        sim
+    }
+
+    fn uniaxial() -> UniaxialSettings {
+        UniaxialSettings {
+            platen_speed_m_s: 0.2,
+            ramp_steps: 100,
+            sample_interval_steps: 20,
+            ..Default::default()
+        }
+    }
+
+    fn triaxial() -> TriaxialSettings {
+        TriaxialSettings {
+            confining_stress_pa: 2e6,
+            hydrostatic_tolerance: 0.05,
+            platen_speed_m_s: 0.2,
+            ramp_steps: 100,
+            hydrostatic_max_steps: 20_000,
+            sample_interval_steps: 20,
+            confinement: Confinement::Membrane,
+            ..Default::default()
+        }
+    }
+
+    fn tension() -> TensionSettings {
+        TensionSettings {
+            grip_thickness_m: 1e-3,
+            grip_speed_m_s: 0.2,
+            ramp_steps: 100,
+            sample_interval_steps: 20,
+            ..Default::default()
+        }
+    }
+
+    fn brazilian() -> BrazilianSettings {
+        BrazilianSettings {
+            platen_speed_m_s: 0.2,
+            ramp_steps: 100,
+            sample_interval_steps: 20,
+            disc_axis: DiscAxis::Z,
+            ..Default::default()
+        }
+    }
+
+    /// The payload bytes of `v` (bincode, as in the envelope).
+    fn bincode_of<T: Serialize>(v: &T) -> Vec<u8> {
+        envelope::encode(b"GTMTEST0", v, "state").unwrap()[envelope::HEADER_LEN..].to_vec()
+    }
+
+    fn checkpoint_of(sim: &Simulation, run: RunState) -> Vec<u8> {
+        let ck = TestCheckpoint {
+            inputs: INPUTS.into(),
+            sim: sim.checkpoint().unwrap(),
+            run,
+            cracks0: 0,
+            initial: sim.particles.pos.clone(),
+            t_start: 0.0,
+            contacts: sim.flat_joints().len(),
+            elapsed_s: 1.0,
+        };
+        envelope::encode(TEST_CHECKPOINT_MAGIC, &ck, "seed").unwrap()
+    }
+
+    /// One checkpoint per protocol (and the triaxial test with a lateral wall), 600 steps in
+    /// (the triaxial ones in their hydrostatic stage).
+    fn corpus() -> Vec<Vec<u8>> {
+        let base = cylinder();
+        let mut out = Vec::new();
+        let mut sim = base.clone();
+        let mut r = UniaxialRun::start(&mut sim, &uniaxial()).unwrap();
+        r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
+        out.push(checkpoint_of(&sim, RunState::Uniaxial(r)));
+        for confinement in [Confinement::Membrane, Confinement::Wall] {
+            let s = TriaxialSettings {
+                confinement,
+                ..triaxial()
+            };
+            let mut sim = base.clone();
+            let mut r = TriaxialRun::start(&mut sim, &s).unwrap();
+            // Still in the hydrostatic stage (this small specimen settles slowly).
+            r.advance(&mut sim, &s, 600, &mut |_, _| {}).unwrap();
+            out.push(checkpoint_of(&sim, RunState::Triaxial(r)));
+        }
+        let mut sim = base.clone();
+        let mut r = TensionRun::start(&mut sim, &tension()).unwrap();
+        r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
+        out.push(checkpoint_of(&sim, RunState::Tension(r)));
+        let mut sim = base;
+        let mut r = BrazilianRun::start(&mut sim, &brazilian()).unwrap();
+        r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
+        out.push(checkpoint_of(&sim, RunState::Brazilian(r)));
+        out
+    }
+
+    /// Decode, resume three steps, finish: `Ok` or a clear error.
+    fn resume(bytes: &[u8]) -> Result<()> {
+        let (ck, mut sim) = decode(bytes, "fuzz.checkpoint.bin", INPUTS)?;
+        let mut progress = |_: u64, _: Real| {};
+        match ck.run {
+            RunState::Uniaxial(mut r) => {
+                r.advance(&mut sim, 3, &mut progress)?;
+                r.finish().map(|_| ())
+            }
+            RunState::Triaxial(mut r) => {
+                // The settings come from the inputs, which the checkpoint must match.
+                let s = triaxial();
+                let out = r.advance(&mut sim, &s, 3, &mut progress);
+                r.release(&mut sim);
+                out?;
+                r.finish(&s).map(|_| ())
+            }
+            RunState::Tension(mut r) => {
+                r.advance(&mut sim, 3, &mut progress)?;
+                r.finish().map(|_| ())
+            }
+            RunState::Brazilian(mut r) => {
+                r.advance(&mut sim, 3, &mut progress)?;
+                r.finish().map(|_| ())
+            }
+        }
+    }
+
+    fn run(inputs: usize) {
+        let corpus = corpus();
+        for (k, c) in corpus.iter().enumerate() {
+            decode(c, "seed", INPUTS)
+                .unwrap_or_else(|e| panic!("seed checkpoint {k} does not decode: {e}"));
+            if let Err(e) = resume(c) {
+                eprintln!("seed checkpoint {k} resumes to: {e}");
+            }
+        }
+        let payloads: Vec<Vec<u8>> = corpus
+            .iter()
+            .map(|c| c[envelope::HEADER_LEN..].to_vec())
+            .collect();
+        // The protocol states alone, each put back into its checkpoint.
+        let decoded: Vec<TestCheckpoint> = corpus
+            .iter()
+            .map(|c| envelope::decode(TEST_CHECKPOINT_MAGIC, c, "seed").unwrap())
+            .collect();
+        let states: Vec<Vec<u8>> = decoded.iter().map(|ck| bincode_of(&ck.run)).collect();
+        let sims: Vec<(Vec<u8>, Vec<Vec3>)> = decoded
+            .iter()
+            .map(|ck| (ck.sim.clone(), ck.initial.clone()))
+            .collect();
+        let with_state: Arc<Check> = Arc::new(move |b: &[u8]| {
+            let run: RunState = envelope::decode_payload(b, "run state")?;
+            // The checkpoint of the same protocol (the first one for another).
+            let k = match &run {
+                RunState::Uniaxial(_) => 0,
+                RunState::Triaxial(_) => 1,
+                RunState::Tension(_) => 3,
+                RunState::Brazilian(_) => 4,
+            };
+            let ck = TestCheckpoint {
+                inputs: INPUTS.into(),
+                sim: sims[k].0.clone(),
+                run,
+                cracks0: 0,
+                initial: sims[k].1.clone(),
+                t_start: 0.0,
+                contacts: 0,
+                elapsed_s: 0.0,
+            };
+            resume(&envelope::encode(TEST_CHECKPOINT_MAGIC, &ck, "ck")?)
+        });
+        let raw: Arc<Check> = Arc::new(|b: &[u8]| resume(b));
+        let resealed: Arc<Check> =
+            Arc::new(|b: &[u8]| resume(&envelope::seal(TEST_CHECKPOINT_MAGIC, b)));
+        for (name, corpus, check, seed) in [
+            ("test checkpoint", &corpus, raw, 2000),
+            ("test checkpoint, resealed", &payloads, resealed, 2001),
+            ("test checkpoint, protocol state", &states, with_state, 2002),
+        ] {
+            let s = fuzz(corpus, inputs, seed, Duration::from_secs(20), check)
+                .unwrap_or_else(|f| panic!("fuzzing the {name} reader: {f}"));
+            eprintln!(
+                "{name:<34} {:>6} inputs: {:>6} accepted, {:>6} refused, slowest {:.3} s, total {:.1} s",
+                s.inputs, s.accepted, s.refused, s.slowest_s, s.total_s
+            );
+            for (kind, n) in s.kinds.iter().take(12) {
+                eprintln!("    {n:>6}  {kind}");
+            }
+            assert_eq!(s.inputs, inputs);
+            assert!(s.refused > 0);
+        }
+    }
+
+    #[test]
+    fn test_checkpoints_survive_mutated_inputs() {
+        run(200);
+    }
+
+    #[test]
+    #[ignore = "long: 10,000 inputs per form (GTM_FUZZ_INPUTS), minutes"]
+    fn test_checkpoints_survive_mutated_inputs_long() {
+        run(std::env::var("GTM_FUZZ_INPUTS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(10_000));
+    }
+
+    #[test]
+    fn other_inputs_and_damaged_files_are_refused_by_name() {
+        let c = &corpus()[0];
+        let e = decode(c, "x.checkpoint.bin", "other inputs")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--resume") && e.contains("x.checkpoint.bin"),
+            "{e}"
+        );
+        let e = decode(&c[..c.len() / 2], "x.checkpoint.bin", INPUTS)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("x.checkpoint.bin") && e.contains("truncated"),
+            "{e}"
+        );
+        let e = decode(b"GTMSIM01", "x.checkpoint.bin", INPUTS)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a GTMLAB01 file"), "{e}");
     }
 }
