@@ -67,6 +67,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         f.sync_all()
             .map_err(|e| io_err(&tmp, "cannot sync temporary file", e))?;
         drop(f);
+        crate::fault::point("atomic-before-rename", &file_name.to_string_lossy());
         fs::rename(&tmp, path).map_err(|e| {
             io_err(
                 path,

@@ -5,6 +5,8 @@
 //!   [`write_json_atomic`], [`write_ron_atomic`]). Every finished result file goes through it.
 //! * [`fuzz`]: the deterministic mutation fuzzer every reader is run through
 //!   (`tests/fuzz.rs`).
+//! * [`lock`]: one process per run directory ([`lock::RunLock`], `<dir>.lock` beside it).
+//! * [`fault`]: the fault points (`GTM_FAULT`) of the tests that kill a run from outside.
 //! * [`particles_csv`]: the sphere exchange format with other DEM codes (`x,y,z,r` in metres),
 //!   bit-exact round trip.
 //! * [`vtk`]: `.vtu` point clouds (particles, crack discs) and the `.pvd` time-series index for
@@ -30,9 +32,11 @@
 #![warn(missing_docs)]
 
 pub mod atomic;
+pub mod fault;
 pub mod fuzz;
 pub mod history;
 pub mod lab;
+pub mod lock;
 pub mod particles_csv;
 pub mod plot;
 pub mod runner;

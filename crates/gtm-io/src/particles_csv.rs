@@ -109,8 +109,11 @@ pub fn parse_particles_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, R
     parse_rows(text, source_name).map(|(v, _)| v)
 }
 
+/// Spheres `(centre [m], radius [m])`.
+type Spheres = Vec<(Vec3, Real)>;
+
 /// The spheres and the 1-based line of each.
-fn parse_rows(text: &str, source_name: &str) -> Result<(Vec<(Vec3, Real)>, Vec<usize>)> {
+fn parse_rows(text: &str, source_name: &str) -> Result<(Spheres, Vec<usize>)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, message: String| GtmError::Parse {
         file: source_name.to_string(),

@@ -27,6 +27,11 @@
 //! physics settings are the checkpoint's (the scene's `run.settings` are not re-applied); the wall
 //! names must match the scene's. The result is bit-identical to an uninterrupted run. Without a
 //! checkpoint, `resume` starts from scratch.
+//!
+//! **One process per directory.** The run holds [`crate::lock::RunLock`] on its output
+//! directory (`<out>.lock` beside it): a second `gtm run` (or lab command) on the same
+//! directory is refused, naming `--out` and the pid of the running process; the lock of a
+//! process that was killed is taken over.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -570,6 +575,8 @@ pub fn run_scene(
     resume: bool,
 ) -> Result<RunSummary> {
     scene.validate()?;
+    let _lock = crate::lock::RunLock::acquire(out_dir)?;
+    crate::fault::point("run-locked", &out_dir.display().to_string());
     let started = Instant::now();
     let out = RunOutputs::new(out_dir);
     std::fs::create_dir_all(out_dir)

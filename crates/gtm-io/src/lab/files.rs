@@ -71,26 +71,44 @@ fn check_dest(dest: &Path) -> Result<()> {
     }
 }
 
-/// Remove the staging directories `.{name}.partial-<pid>-<n>` in `parent` left by processes that
-/// were stopped (killed runs: their pid is no longer running). Where running processes cannot be
-/// listed (no `/proc`), nothing is removed.
+/// Clear what stopped processes left beside the run directory `name` in `parent`: their
+/// staging directories `.{name}.partial-<pid>-<n>` are removed; a previous run they had moved
+/// aside as `.{name}.old-<pid>-<n>` (stopped between the two renames of
+/// [`Staging::commit`]) is moved back to `name` if that is free, removed otherwise; the
+/// temporary files of a checkpoint write they left are removed. Where
+/// running processes cannot be listed (no `/proc`), nothing is touched.
 fn remove_stale_stages(parent: &Path, name: &str) {
     if !Path::new("/proc/self").exists() {
         return;
     }
-    let prefix = format!(".{name}.partial-");
     let Ok(entries) = std::fs::read_dir(parent) else {
         return;
     };
+    let dead = |rest: &str| {
+        rest.split('-')
+            .next()
+            .and_then(|p| p.parse::<u32>().ok())
+            .is_some_and(|pid| {
+                pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists()
+            })
+    };
+    let partial = format!(".{name}.partial-");
+    let old = format!(".{name}.old-");
+    // Temporary files of `write_atomic` (`.<file>.tmp.<pid>.<n>`) of the checkpoint beside.
+    let ck_tmp = format!(".{name}.checkpoint.bin.tmp.");
+    let dest = parent.join(name);
     for e in entries.flatten() {
         let file = e.file_name().to_string_lossy().to_string();
-        let Some(rest) = file.strip_prefix(&prefix) else {
-            continue;
-        };
-        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
-            continue;
-        };
-        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+        if file.strip_prefix(&partial).is_some_and(dead) {
+            let _ = std::fs::remove_dir_all(e.path());
+        } else if file
+            .strip_prefix(&ck_tmp)
+            .is_some_and(|r| dead(&r.replace('.', "-")))
+        {
+            let _ = std::fs::remove_file(e.path());
+        } else if file.strip_prefix(&old).is_some_and(dead)
+            && (dest.exists() || std::fs::rename(e.path(), &dest).is_err())
+        {
             let _ = std::fs::remove_dir_all(e.path());
         }
     }
@@ -131,6 +149,7 @@ impl Staging {
 
     /// Move the staging directory to its destination, replacing a previous run there.
     pub(crate) fn commit(mut self) -> Result<()> {
+        crate::fault::point("stage-before-commit", &self.dest.display().to_string());
         check_dest(&self.dest)?;
         if self.dest.exists() {
             let name = self.dest.file_name().unwrap_or_default().to_string_lossy();
@@ -140,6 +159,7 @@ impl Staging {
                 .with_file_name(format!(".{name}.old-{}-{n}", std::process::id()));
             std::fs::rename(&self.dest, &old)
                 .map_err(|e| io_err(&self.dest, "cannot move the previous run aside", e))?;
+            crate::fault::point("stage-between-renames", &self.dest.display().to_string());
             if let Err(e) = std::fs::rename(&self.tmp, &self.dest) {
                 let _ = std::fs::rename(&old, &self.dest);
                 return Err(io_err(&self.dest, "cannot move the new run into place", e));

@@ -23,7 +23,14 @@
 //! A test also writes a checkpoint, `<run dir>.checkpoint.bin` beside the run directory, every
 //! [`Checkpointing::interval_s`] of wall time, and removes it once the run directory is in
 //! place; [`Checkpointing::resume`] goes on from it (`gtm ucs --resume`) with the result of an
-//! uninterrupted run.
+//! uninterrupted run, also after a SIGKILL at any moment (`tests/faults.rs` of `gtm-cli`: while
+//! a checkpoint is written, between the renames that put the run directory in place). What a
+//! stopped process left beside the run directory is cleared by the next run: its staging
+//! directory, the temporary file of a checkpoint write, and a previous run it had moved aside
+//! (moved back first).
+//!
+//! Every job holds [`crate::lock::RunLock`] on its output directory (and each test on its run
+//! directory): a second process on the same `--out` is refused while the first runs.
 //!
 //! A specimen directory ([`run_specimen_job`]) holds `specimen_stats.json`, `specimen.vtu`
 //! (particles with mineral and grain), `contacts.vtu` (bonded contacts at their contact points
@@ -65,6 +72,7 @@ use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, Specime
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::{write_json_atomic, write_ron_atomic};
+use crate::lock::RunLock;
 
 /// A test protocol with its settings (SI units), as recorded in `run.ron`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -332,6 +340,8 @@ pub fn run_test_in_dir(
     checkpointing: Option<Checkpointing>,
     progress: &mut ProgressFn,
 ) -> Result<TestReport> {
+    let _lock = RunLock::acquire(dir)?;
+    crate::fault::point("run-locked", &dir.display().to_string());
     let stage = files::Staging::begin(dir)?;
     let mut record = record.clone();
     record.protocol = Some(*protocol);
@@ -481,6 +491,7 @@ fn run_one(
     dir: &Path,
     progress: &mut ProgressFn,
 ) -> Result<TestRun> {
+    let _lock = RunLock::acquire(dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     let names = class_names(&specimen.classes);
     let record = job.record(Some(protocol), Some(&specimen.sim));
@@ -616,6 +627,7 @@ pub fn run_triaxial_job(
             "a triaxial test needs a confining stress above 0; run the uniaxial test (gtm ucs) for 0",
         ));
     }
+    let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     let runs = triaxial_set(job, &specimen, &cache, settings, confining_mpa, progress)?;
     let reports: Vec<&TestReport> = runs.iter().map(|r| &r.report).collect();
@@ -688,6 +700,7 @@ pub fn run_envelope_job(
 ) -> Result<EnvelopeRun> {
     check_confinements(confining_mpa)?;
     let confined: Vec<f64> = confining_mpa.iter().copied().filter(|&c| c > 0.0).collect();
+    let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     let names = class_names(&specimen.classes);
     let p = Protocol::Uniaxial(*uniaxial);
@@ -755,6 +768,7 @@ pub struct SpecimenRun {
 /// # Errors
 /// As [`specimen_cached`]; [`GtmError::Io`] naming the path when a file cannot be written.
 pub fn run_specimen_job(job: &LabJob, progress: &mut ProgressFn) -> Result<SpecimenRun> {
+    let _lock = RunLock::acquire(&job.out_dir)?;
     let stage = files::Staging::begin(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     progress(LabProgress::Writing { dir: &job.out_dir });
