@@ -9,14 +9,18 @@
 //!    [`INITIAL_SOLID_FRACTION`] (0.03 looser per retry when the vessel is too small for that),
 //!    placed largest first by random sequential insertion (no overlaps; uniform grid).
 //! 3. **Growth, soft and frictionless.** Modulus `E_soft = E* /` [`SOFT_MODULUS_RATIO`], friction
-//!    0, local damping 0.7, density scaling, the walls fixed at the nominal vessel throughout. The
-//!    radii grow from `s0` to the drawn radii in [`GROWTH_UPDATES`] equal factors, one every
-//!    [`SERVO_INTERVAL`] steps: the packing ends far above σ0 (about 100–200 σ0).
+//!    0, local damping 0.7, density scaling with the time-step factor
+//!    [`FRICTIONLESS_TIMESTEP_FACTOR`] (0.9; stable for any factor below 1 while no contact carries
+//!    a shear force, see its docs), the walls fixed at the nominal vessel throughout. The radii
+//!    grow from `s0` to the drawn radii in [`GROWTH_UPDATES`] equal factors, one every
+//!    [`SERVO_INTERVAL`] steps, then 160 steps of settling: the packing ends far above σ0 (about
+//!    100–300 σ0).
 //! 4. **Radius servo to σ0** (P&C step 2: "scale all radii uniformly until the mean wall stress
 //!    reaches σ0"): every [`SERVO_INTERVAL`] steps the mean wall stress `σ` is measured and all
 //!    radii are scaled by `e^ε`, `ε = g (σ0 − σ)/M`, with the affine modulus
 //!    `M = (1/3V) Σ_c k_n d_c²` of the active contacts, an adaptive gain `g` and
-//!    `|ε| ≤` [`MAX_RADIUS_STEP`] (see `radius_servo`). Radius scaling compresses the whole
+//!    `|ε| ≤` [`MAX_RADIUS_STEP`], unless `|σ/σ0 − 1|` is within [`SERVO_DEAD_BAND`] (0.2) times
+//!    the stage's mean-stress tolerance (see `radius_servo`). Radius scaling compresses the whole
 //!    assembly at once; a wall servo has to push the stress in from the boundary, which is
 //!    diffusive and slow on a 70-particle-tall specimen. Done at the soft modulus when the mean
 //!    wall stress is within 10 %, every wall within 20 % and the unbalanced-force ratio ≤ 0.1,
@@ -27,10 +31,14 @@
 //!    10⁻⁴, its radius capped at [`FLOATER_RADIUS_CAP`] `· Rmax`; then step 4 again
 //!    (≤ `MAX_SERVO_STEPS / 4`). The soft, frictionless packing absorbs the overlaps.
 //! 6. **Real modulus, frictionless.** The material and the walls get `E*` (contacts rebuilt: the
-//!    overlaps stay, the stress jumps 50-fold) and the servo shrinks the radii back: mean stress
-//!    within 5 %, every wall within 10 %, ratio ≤ 0.1 (at most `MAX_SERVO_STEPS / 2`).
+//!    overlaps stay, the stress jumps 50-fold) and the servo shrinks the radii back to σ0 during
+//!    [`REAL_STAGE_STEPS`] steps of frictionless relaxation at the real modulus (`converged`
+//!    when, at the end, the mean stress is within 5 %, every wall within 10 % and the ratio
+//!    ≤ 0.1, held for two checks).
 //! 7. **Friction** (P&C step 4, "set the friction": the volume-weighted mean of the minerals'
-//!    friction; the walls stay frictionless). At `σ0/E* ≈ 2·10⁻⁶` a frictionless packing sits at
+//!    friction; the walls stay frictionless), from here on with the time-step factor
+//!    [`FRICTIONAL_TIMESTEP_FACTOR`] (0.6; a sticking shear spring lowers the stable bound to
+//!    `1/√2`). At `σ0/E* ≈ 2·10⁻⁶` a frictionless packing sits at
 //!    the jamming point and keeps rearranging: with fixed walls and radii its mean contact force
 //!    fell 200-fold in 10,000 steps (measured on the 10 × 20 mm Lac du Bonnet cylinder) and its
 //!    unbalanced-force ratio stayed at 5·10⁻²; with friction it settles. The servo runs to the
@@ -55,7 +63,13 @@
 //!     at rest.
 //!
 //! Set the environment variable `GTM_GENESIS_DEBUG` to print the progress of each stage to
-//! stderr, `GTM_GENESIS_TRACE` to print every servo update.
+//! stderr (wall time, DEM steps, neighbour-list rebuilds, stresses, unbalanced-force ratio,
+//! floaters) and a summary of the specimen, `GTM_GENESIS_TRACE` to print every servo update.
+//!
+//! Cost (`docs/genesis.md`): the steps go to the frictionless stages 4–6: the servos of 4 and 5
+//! end when the unbalanced-force ratio of a near-jamming packing has come down to 0.1, stage 6
+//! is [`REAL_STAGE_STEPS`] long; the time-step factor 0.9 instead of the engine's 0.5 covers 1.8
+//! times more relaxation per step there.
 //!
 //! Deterministic from the seed: the random numbers come from `rng_stream(seed, 1)`, and the
 //! simulation is bit-identical for any thread count.
@@ -80,7 +94,35 @@ pub const SOFT_MODULUS_RATIO: Real = 50.0;
 /// DEM steps between two updates of the radius servo.
 pub const SERVO_INTERVAL: u64 = 40;
 /// Number of radius-growth updates from the insertion size to the drawn radii.
-pub const GROWTH_UPDATES: usize = 60;
+pub const GROWTH_UPDATES: usize = 20;
+/// Time-step factor `f = Δt / Δt_b` of the frictionless stages (the engine's default is 0.5).
+/// With density scaling every particle's inertial mass is `m' ≥ K h²/2` (`K = Σ_c k_c` its
+/// stiffness sum, `h = Δt/f`). A contact's stiffness is a rank-one block `k v vᵀ`; by
+/// Cauchy–Schwarz `k v vᵀ ≤ k p diag(v²)` with `p` the number of its non-zero coordinates. A
+/// normal spring has `p = 2` (the two centres along `n`), so the stiffness matrix is bounded by
+/// `2K` on the diagonal and `ω_max² ≤ max 2K/m' ≤ 4/h²`: the leapfrog step (stable for
+/// `ω_max Δt < 2`) is stable for every `f < 1`. Frictionless contacts carry no shear force and
+/// no torque.
+pub const FRICTIONLESS_TIMESTEP_FACTOR: Real = 0.9;
+/// Time-step factor of the frictional stages. A sticking shear spring along a tangent `t`
+/// couples four coordinates, `s = t·(u_j − u_i) − (R_i θ_i + R_j θ_j)·(n × t)` (`p = 4`), so the
+/// bound doubles to `ω_max² ≤ 8/h²` (the rotational sums `Σ k_s R²` enter `I'` the same way) and
+/// the step is stable for `f < 1/√2 ≈ 0.71`.
+pub const FRICTIONAL_TIMESTEP_FACTOR: Real = 0.6;
+/// DEM steps of the frictionless real-modulus stage (module docs, step 6), always run in full
+/// (the stage's old cap, `MAX_SERVO_STEPS / 2`, which it reached on most specimens; at
+/// [`FRICTIONLESS_TIMESTEP_FACTOR`] they are 1.8 times its old relaxation time). Its stress and
+/// unbalanced-force criteria are met by chance, when the limit cycle of the servo against the
+/// creeping stress of the near-jamming packing happens to stay inside them for two checks, and
+/// the floaters left depend on how long the packing relaxed: on the 12 mm box of the tests, with
+/// the criteria ending the stage, seeds 7 and 8 took 5,000 and 2,560 steps and removed 36 and 68
+/// of 872 particles (porosities 0.427 and 0.440, outside the 0.01 of the seed-equivalence test);
+/// with a fixed 2,800 steps (the old relaxation time) 52 and 67 (0.437 and 0.449); with 5,000,
+/// 36 and 43 (0.427 and 0.435).
+pub const REAL_STAGE_STEPS: u64 = 5_000;
+/// Dead band of the radius servo, relative to the mean-stress tolerance of the stage: no
+/// radius update while `|σ/σ0 − 1| ≤ SERVO_DEAD_BAND · tol`.
+pub const SERVO_DEAD_BAND: Real = 0.2;
 /// Largest relative radius change of one servo update.
 pub const MAX_RADIUS_STEP: Real = 5e-3;
 /// Rounds of floater removal followed by a servo; one more cut without a servo ends it.
@@ -346,13 +388,17 @@ fn wall_stress(sim: &Simulation, target: Real) -> (Real, Real) {
     (if a > 0.0 { f / a } else { 0.0 }, worst)
 }
 
-fn dbg_line(sim: &Simulation, what: &str, target: Real) {
+/// Progress line of a stage (with `GTM_GENESIS_DEBUG`): wall time since `t0`, DEM steps,
+/// neighbour-list rebuilds, stresses, unbalanced-force ratio, floaters, wall positions.
+fn dbg_line(sim: &Simulation, what: &str, target: Real, t0: std::time::Instant) {
     if std::env::var_os("GTM_GENESIS_DEBUG").is_some() {
         let (s, worst) = wall_stress(sim, target);
         let fl = sim.contact_counts().iter().filter(|&&c| c < 3).count();
         eprintln!(
-            "{what}: step {} sigma/target {:.4} worst {:.3} ufr {:.2e} floaters {fl} walls {:?}",
+            "[{:.2} s] {what}: step {} rebuilds {} sigma/target {:.4} worst {:.3} ufr {:.2e} floaters {fl} walls {:?}",
+            t0.elapsed().as_secs_f64(),
             sim.step,
+            sim.rebuilds,
             s / target,
             worst,
             sim.unbalanced_force_ratio(),
@@ -499,7 +545,8 @@ struct Equilibrium {
 }
 
 /// Tolerances of an equilibration: mean wall stress, every wall (relative to σ0), the
-/// unbalanced-force ratio, and how many consecutive checks they must hold.
+/// unbalanced-force ratio, how many consecutive checks they must hold and how many steps must
+/// have passed.
 #[derive(Clone, Copy)]
 struct Tolerance {
     mean: Real,
@@ -507,11 +554,14 @@ struct Tolerance {
     ufr: Real,
     /// Consecutive checks the tolerances must hold.
     hold: u32,
+    /// DEM steps before a convergence counts.
+    min_steps: u64,
 }
 
 /// The radius-scaling servo of Potyondy & Cundall (2004) step 2, with fixed walls. Every
 /// [`SERVO_INTERVAL`] steps the mean wall stress `σ` is measured; when it is off the target by
-/// more than half the tolerance, every radius is scaled by `e^ε` with `ε = g (σ0 − σ) / M`
+/// more than [`SERVO_DEAD_BAND`] times the tolerance, every radius is scaled by `e^ε` with
+/// `ε = g (σ0 − σ) / M`
 /// ([`affine_modulus`]), `|ε| ≤` [`MAX_RADIUS_STEP`]. The gain `g` starts at 0.5 and doubles
 /// (up to 64) while the error keeps its sign without halving, and halves when it changes sign:
 /// the affine modulus overestimates the response of a packing that relaxes non-affinely, most
@@ -552,14 +602,14 @@ fn radius_servo(
                 scale
             );
         }
-        if held >= tol.hold {
+        if held >= tol.hold && k >= tol.min_steps {
             return Ok(Equilibrium {
                 converged: true,
                 stress,
                 scale,
             });
         }
-        if off.abs() > 0.5 * tol.mean {
+        if off.abs() > SERVO_DEAD_BAND * tol.mean {
             if last_off != 0.0 {
                 if off.signum() != last_off.signum() {
                     gain = (0.5 * gain).max(0.5);
@@ -589,8 +639,14 @@ fn radius_servo(
 }
 
 /// Change the packing modulus of the particles and the walls and the ball–ball friction
-/// (the walls stay frictionless; contacts are rebuilt).
+/// (the walls stay frictionless; contacts are rebuilt), with the time-step factor that is stable
+/// for it ([`FRICTIONLESS_TIMESTEP_FACTOR`], [`FRICTIONAL_TIMESTEP_FACTOR`]).
 fn set_material(sim: &mut Simulation, e: Real, friction: Real) {
+    sim.settings.timestep_factor = if friction > 0.0 {
+        FRICTIONAL_TIMESTEP_FACTOR
+    } else {
+        FRICTIONLESS_TIMESTEP_FACTOR
+    };
     for m in sim.materials.iter_mut() {
         m.effective_modulus_pa = e;
         m.friction = friction;
@@ -753,7 +809,7 @@ pub fn pack(
     let settings = SimSettings {
         density_scaling: true,
         local_damping: 0.7,
-        timestep_factor: 0.5,
+        timestep_factor: FRICTIONLESS_TIMESTEP_FACTOR,
         skin_m: Some(0.2 * rmin),
         ..Default::default()
     };
@@ -775,7 +831,7 @@ pub fn pack(
         scale_radii(&mut sim, f)?;
     }
     sim.run(4 * SERVO_INTERVAL)?;
-    dbg_line(&sim, "growth", target);
+    dbg_line(&sim, "growth", target, t0);
     // Servo at the soft modulus (σ0/E_soft is 50× larger than σ0/E*: a better
     // connected, faster relaxing packing).
     progress("isotropic stress", 0.1);
@@ -784,10 +840,16 @@ pub fn pack(
         wall: 0.2,
         ufr: 0.1,
         hold: 2,
+        min_steps: 0,
     };
     let e0 = radius_servo(&mut sim, target, volume, soft, MAX_SERVO_STEPS)?;
     scale *= e0.scale;
-    dbg_line(&sim, &format!("soft servo conv {}", e0.converged), target);
+    dbg_line(
+        &sim,
+        &format!("soft servo conv {}", e0.converged),
+        target,
+        t0,
+    );
     let mut enlarged = 0usize;
     for round in 0..FLOATER_ROUNDS {
         progress("floaters", 0.5 + 0.05 * round as f64);
@@ -806,6 +868,7 @@ pub fn pack(
                 e.converged
             ),
             target,
+            t0,
         );
     }
     // The real packing modulus, still frictionless: the stress jumps 50-fold and the servo
@@ -819,10 +882,16 @@ pub fn pack(
         wall: 0.1,
         ufr: 0.1,
         hold: 2,
+        min_steps: REAL_STAGE_STEPS,
     };
-    let e1 = radius_servo(&mut sim, target, volume, loose, MAX_SERVO_STEPS / 2)?;
+    let e1 = radius_servo(&mut sim, target, volume, loose, REAL_STAGE_STEPS)?;
     scale *= e1.scale;
-    dbg_line(&sim, &format!("real servo conv {}", e1.converged), target);
+    dbg_line(
+        &sim,
+        &format!("real servo conv {}", e1.converged),
+        target,
+        t0,
+    );
     // The friction (P&C step 4 "set the friction"; the walls stay frictionless) stops the creep
     // and the packing settles.
     let friction = packing_friction(rock);
@@ -833,6 +902,7 @@ pub fn pack(
         wall: WALL_STRESS_TOLERANCE,
         ufr: UFR_TOLERANCE,
         hold: 2,
+        min_steps: 0,
     };
     let mut eq = radius_servo(&mut sim, target, volume, tol, MAX_SERVO_STEPS)?;
     scale *= eq.scale;
@@ -840,6 +910,7 @@ pub fn pack(
         &sim,
         &format!("frictional servo conv {}", eq.converged),
         target,
+        t0,
     );
     progress("floaters", 0.85);
     let mut removed = 0usize;
@@ -902,6 +973,7 @@ pub fn pack(
             &sim,
             &format!("removed {removed}, conv {}", eq.converged),
             target,
+            t0,
         );
     }
     let dem_steps = sim.step;
@@ -918,7 +990,7 @@ pub fn pack(
         .filter(|(&c, &g)| c < 3 && !g)
         .count();
     eq.stress = wall_stress(&sim, target).0;
-    let wall_stress_pa = sim
+    let wall_stress_pa: Vec<(String, Real)> = sim
         .walls
         .iter()
         .map(|w| (w.name.clone(), w.stress()))
@@ -928,6 +1000,7 @@ pub fn pack(
         &sim,
         &format!("final: {last_cut} removed without a servo"),
         target,
+        t0,
     );
     let mut ps = std::mem::take(&mut sim.particles);
     let keep: Vec<bool> = ghost.iter().map(|g| !g).collect();
@@ -942,6 +1015,23 @@ pub fn pack(
         ps.pos0[k] = ps.pos[k];
     }
     progress("packed", 1.0);
+    if std::env::var_os("GTM_GENESIS_DEBUG").is_some() {
+        let solid: Real = ps.radius.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
+        eprintln!(
+            "summary: created {n} kept {} removed {removed} enlarged {enlarged} left {left} porosity {:.5} radius scale {:.6} sigma/target {:.5} walls/target {:?} ufr {:.3e} steps {dem_steps} rebuilds {} time {:.2} s",
+            ps.len(),
+            1.0 - solid / volume,
+            scale,
+            eq.stress / target,
+            wall_stress_pa
+                .iter()
+                .map(|(_, s)| format!("{:.4}", s / target))
+                .collect::<Vec<_>>(),
+            ufr,
+            sim.rebuilds,
+            t0.elapsed().as_secs_f64()
+        );
+    }
     Ok(PackedSpecimen {
         particles: ps,
         vessel: *vessel,
