@@ -287,10 +287,12 @@ fn kill_and_resume(tag: &str, run_dir: &dyn Fn(&Path) -> PathBuf, run: JobFn, ot
         }
     })
     .unwrap();
-    // It went on from the checkpoint (written every 1000 steps), not from the start.
+    // It went on from the checkpoint (written every 1000 steps), not from the start: the kill
+    // came at the first sample after `half` (at most one sample interval, 50 steps, later), and
+    // the last checkpoint before it was at most 1000 steps earlier.
     let first_step = first_step.unwrap();
     assert!(
-        first_step > half.saturating_sub(1100) && first_step <= half + 20,
+        first_step > half.saturating_sub(1100) && first_step <= half + 50,
         "resumed at step {first_step}, killed after {half}"
     );
     assert!(!ck.exists(), "the checkpoint of a finished test is removed");

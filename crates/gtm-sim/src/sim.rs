@@ -1358,7 +1358,7 @@ mod tests {
         let inline = small.memory_use().flat_joint;
         let per = size_of::<FlatJointParams>()
             + size_of::<FlatJointState>()
-            + size_of::<ContactFrame>()
+            + size_of::<StoredFrame>()
             + size_of::<[u32; 2]>()
             + size_of::<u32>();
         assert!(inline >= per, "{inline} < {per}");
