@@ -19,14 +19,14 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
-use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_io::lab::specimen_cached;
 use gtm_io::particles_csv::{read_particles_csv, write_particles_csv};
 use gtm_lab::{UniaxialRun, UniaxialSettings};
+use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{BondChoice, SimSettings, Simulation};
+use gtm_sim::{BondChoice, Simulation};
 use gtm_texture::rock::LAC_DU_BONNET_RON;
 use gtm_texture::{Rock, SpecimenSpec, Vessel};
 use std::path::PathBuf;
@@ -100,20 +100,8 @@ fn csv_bonded() -> Simulation {
     let perm = gtm_geom::space_filling_order(&p.pos, 1.2 * mm);
     p.permute(&perm);
     let mean_r = p.radius.iter().sum::<f64>() / p.len() as f64;
-    let mat = Material {
-        name: "granite".into(),
-        density_kg_m3: 2650.0,
-        effective_modulus_pa: 58e9,
-        stiffness_ratio: 1.0,
-        friction: 0.6,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
-    let settings = SimSettings {
-        local_damping: 0.7,
-        skin_m: Some(0.05 * mm),
-        ..Default::default()
-    };
+    let mat = benchmark_granite();
+    let settings = benchmark_settings();
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();

@@ -12,11 +12,11 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
-use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
+use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{BondChoice, SimSettings, Simulation};
+use gtm_sim::{BondChoice, Simulation};
 use std::time::Duration;
 
 const MM: f64 = 1e-3;
@@ -40,20 +40,8 @@ fn base() -> Simulation {
         let perm = gtm_geom::space_filling_order(&p.pos, 1.21 * MM);
         p.permute(&perm);
     }
-    let mat = Material {
-        name: "granite".into(),
-        density_kg_m3: 2650.0,
-        effective_modulus_pa: 58e9,
-        stiffness_ratio: 1.0,
-        friction: 0.6,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
-    let settings = SimSettings {
-        local_damping: 0.7,
-        skin_m: Some(0.05 * MM),
-        ..Default::default()
-    };
+    let mat = benchmark_granite();
+    let settings = benchmark_settings();
     Simulation::new(p, vec![mat], vec![], settings).unwrap()
 }
 

@@ -8,11 +8,11 @@
 //! ([`Simulation::memory_use`]). `CSV_OUT=FILE` writes the packing as `x,y,z,r` for a peer code
 //! (docs/peers/yade_bonded_step.py).
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
-use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
+use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{BondChoice, SimSettings, Simulation};
+use gtm_sim::{BondChoice, Simulation};
 use std::time::Instant;
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -63,20 +63,8 @@ fn main() {
     let perm = gtm_geom::space_filling_order(&p.pos, 1.2 * mm);
     p.permute(&perm);
     let mean_r = rad.iter().sum::<f64>() / rad.len() as f64;
-    let mat = Material {
-        name: "g".into(),
-        density_kg_m3: 2650.0,
-        effective_modulus_pa: 58e9,
-        stiffness_ratio: 1.0,
-        friction: 0.6,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
-    let settings = SimSettings {
-        local_damping: 0.7,
-        skin_m: Some(0.05 * mm),
-        ..Default::default()
-    };
+    let mat = benchmark_granite();
+    let settings = benchmark_settings();
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();

@@ -1,10 +1,10 @@
 //! Times the force phase and the full step of the 36,500-sphere benchmark packing (a quick check
 //! outside criterion; `cargo run --release -p gtm-sim --example profile_step`).
-use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
+use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{SimSettings, Simulation};
+use gtm_sim::Simulation;
 use std::time::Instant;
 
 fn main() {
@@ -33,20 +33,8 @@ fn main() {
         p.permute(&perm);
         eprintln!("morton order");
     }
-    let mat = Material {
-        name: "g".into(),
-        density_kg_m3: 2650.0,
-        effective_modulus_pa: 58e9,
-        stiffness_ratio: 1.0,
-        friction: 0.6,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
-    let settings = SimSettings {
-        local_damping: 0.7,
-        skin_m: Some(0.05 * mm),
-        ..Default::default()
-    };
+    let mat = benchmark_granite();
+    let settings = benchmark_settings();
     let t = Instant::now();
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     eprintln!(

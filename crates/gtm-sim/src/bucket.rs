@@ -176,9 +176,22 @@ pub(crate) trait PieceSource: Sync {
 /// Ball–ball pieces from the particle store.
 pub(crate) struct Balls<'a>(pub &'a ParticleStore);
 
-/// Relative margin of [`PieceSource::clearly_apart`] on `|d|² > (R1 + R2)²`: far above the
-/// rounding of `|d| − R1 − R2`, so the quick test never disagrees with the gap's sign.
+/// Relative margin of [`PieceSource::gap_normal_unless_apart`] on `|d|² > (R1 + R2)²`: far above
+/// the rounding of `|d| − R1 − R2`, so the quick test never disagrees with the gap's sign.
 const APART_MARGIN: Real = 1e-9;
+
+/// Gap `|d| − R1 − R2` and unit normal `d/|d|` (`z` for coincident centres) from the centre
+/// offset `d` and its squared length.
+#[inline(always)]
+fn ball_gap_normal(d: Vec3, d2: Real, r1: Real, r2: Real) -> (Real, Vec3) {
+    let dist = d2.sqrt();
+    let n = if dist > 0.0 {
+        d * (1.0 / dist)
+    } else {
+        Vec3::Z
+    };
+    (dist - r1 - r2, n)
+}
 
 impl PieceSource for Balls<'_> {
     #[inline(always)]
@@ -192,14 +205,7 @@ impl PieceSource for Balls<'_> {
         if d2 > rs * rs * (1.0 + APART_MARGIN) {
             return None;
         }
-        // The same arithmetic as `gap_normal` (`length()` is `sqrt(length_squared())`).
-        let dist = d2.sqrt();
-        let n = if dist > 0.0 {
-            d * (1.0 / dist)
-        } else {
-            Vec3::Z
-        };
-        Some((dist - ri - rj, n))
+        Some(ball_gap_normal(d, d2, ri, rj))
     }
 
     #[inline(always)]
@@ -207,13 +213,8 @@ impl PieceSource for Balls<'_> {
         let p = self.0;
         let (i, j) = (pair[0] as usize, pair[1] as usize);
         let d = p.pos[j] - p.pos[i];
-        let dist = d.length();
-        let n = if dist > 0.0 {
-            d * (1.0 / dist)
-        } else {
-            Vec3::Z
-        };
-        (dist - p.radius[i] - p.radius[j], n)
+        // `length()` is `sqrt(length_squared())`: the same arithmetic as before.
+        ball_gap_normal(d, d.length_squared(), p.radius[i], p.radius[j])
     }
 
     #[inline(always)]
@@ -321,15 +322,13 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
             for k in 0..state.len() {
                 let idx = base + k;
                 let pair = b.pairs[idx];
-                let (gap, n) = if ALWAYS {
-                    src.gap_normal(pair)
+                let touching = if ALWAYS {
+                    Some(src.gap_normal(pair))
                 } else {
-                    match src.gap_normal_unless_apart(pair) {
-                        Some(gn) => gn,
-                        None => (Real::INFINITY, Vec3::Z),
-                    }
+                    src.gap_normal_unless_apart(pair)
+                        .filter(|&(gap, _)| gap <= 0.0 || gap.is_nan())
                 };
-                if !ALWAYS && gap > 0.0 {
+                let Some((gap, n)) = touching else {
                     // Apart: a frictional contact carries nothing and forgets its history (the
                     // state and output are written only when they are not already reset, so
                     // that the many candidates that stay apart cost no stores).
@@ -340,7 +339,7 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                         out[k] = ContactOut::default();
                     }
                     continue;
-                }
+                };
                 let (xc, p1, p2, spin) = src.kinematics(pair, gap, n);
                 let params = &b.params[idx];
                 let stored = &mut frame[k];

@@ -9,6 +9,7 @@ pub mod cracks;
 pub mod energy;
 pub mod envelope;
 pub mod packing;
+pub mod reference;
 pub mod scatter;
 pub mod sim;
 pub mod wall;
