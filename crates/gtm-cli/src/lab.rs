@@ -646,7 +646,28 @@ pub fn specimen(c: &Common, shape: Shape) -> Result<()> {
             s.particles, run.bonds.0, run.bonds.1, s.coordination_number
         ),
     );
-    row("porosity", format!("{:.4}", s.porosity));
+    row(
+        "porosity",
+        match (s.interior_porosity, s.interior_sphere_radius_m) {
+            (Some(n), Some(r)) => format!(
+                "{:.4} (vessel), {:.4} inside a {:.1} mm measurement sphere",
+                s.porosity,
+                n,
+                2e3 * r
+            ),
+            _ => format!("{:.4} (vessel)", s.porosity),
+        },
+    );
+    if !s.neighbours.is_empty() {
+        row(
+            "neighbours",
+            s.neighbours
+                .iter()
+                .map(|c| format!("{:.2} at gap <= {} R", c.mean_neighbours, c.gap_ratio))
+                .collect::<Vec<_>>()
+                .join(", "),
+        );
+    }
     row(
         "isotropic stress",
         format!(
@@ -664,18 +685,35 @@ pub fn specimen(c: &Common, shape: Shape) -> Result<()> {
         ),
     );
     println!(
-        "  {:<18} {:>8} {:>8} {:>7} {:>9} {:>6}",
-        "mineral", "target %", "actual %", "grains", "particles", "AR"
+        "  {:<18} {:>8} {:>8} {:>7} {:>9} {:>6} {:>15} {:>21}",
+        "mineral",
+        "target %",
+        "actual %",
+        "grains",
+        "particles",
+        "AR",
+        "seed D mm",
+        "grain D mm mean (sd)"
     );
     for m in &s.minerals {
         println!(
-            "  {:<18} {:>8.1} {:>8.1} {:>7} {:>9} {:>6.2}",
+            "  {:<18} {:>8.1} {:>8.1} {:>7} {:>9} {:>6.2} {:>15} {:>21}",
             m.name,
             m.target_percent,
             m.achieved_percent,
             m.grains,
             m.particles,
-            m.mean_aspect_ratio
+            m.mean_aspect_ratio,
+            format!(
+                "{:.1}-{:.1}",
+                1e3 * m.seed_diameter_min_m,
+                1e3 * m.seed_diameter_max_m
+            ),
+            format!(
+                "{:.2} ({:.2})",
+                1e3 * m.grain_diameter_mean_m,
+                1e3 * m.grain_diameter_std_m
+            )
         );
     }
     row(

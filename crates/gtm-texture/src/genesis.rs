@@ -171,6 +171,17 @@ impl Vessel {
         }
     }
 
+    /// The largest measurement sphere at the vessel's centre that stays `clearance` inside every
+    /// wall: centre and radius `min_extent/2 − clearance`; none when that is not positive.
+    pub fn measurement_sphere(&self, clearance: Real) -> Option<(Vec3, Real)> {
+        let centre = match *self {
+            Vessel::Cylinder { height_m, .. } => Vec3::new(0.0, 0.0, 0.5 * height_m),
+            Vessel::Box { size_m } => 0.5 * Vec3::from_array(size_m),
+        };
+        let r = 0.5 * self.min_extent() - clearance;
+        (r > 0.0).then_some((centre, r))
+    }
+
     /// Smallest extent \[m\] (diameter or height; shortest edge).
     pub fn min_extent(&self) -> Real {
         match *self {
@@ -736,6 +747,135 @@ pub fn packing_friction(rock: &Rock) -> Real {
             .sum::<Real>()
 }
 
+/// Solid fraction to which [`pack_spheres`] grows its cloud before the radius servo takes over
+/// (below the jamming fraction of a polydisperse packing in a vessel, about 0.55–0.64).
+pub const SPHERE_GROWTH_FRACTION: Real = 0.5;
+
+/// A frictionless, jammed packing of spheres of given relative sizes ([`pack_spheres`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpherePacking {
+    /// Centres, in the order of the radii given \[m\].
+    pub pos: Vec<Vec3>,
+    /// Final radii `scale · r_k` \[m\].
+    pub radius: Vec<Real>,
+    /// Final radius / given radius (the same for every sphere).
+    pub scale: Real,
+    /// Whether the radius servo met its criteria (mean wall stress within 10 %, every wall within
+    /// 20 %, unbalanced-force ratio ≤ 0.1, held for two checks).
+    pub converged: bool,
+    /// Mean wall stress at the end \[Pa\].
+    pub stress_pa: Real,
+    /// DEM steps taken.
+    pub dem_steps: u64,
+}
+
+/// A jammed packing of spheres whose radii are `radius` up to one common factor: the frictionless
+/// stages 2–4 of [`pack`] (module docs) for a given list of radii. Random sequential insertion
+/// (largest first, stream `rng`) at [`INITIAL_SOLID_FRACTION`] (looser on retry), growth in
+/// [`GROWTH_UPDATES`] equal factors to the solid fraction [`SPHERE_GROWTH_FRACTION`] of the
+/// vessel, then the radius servo to the mean wall stress `stress` at the effective modulus
+/// `modulus` (no friction, local damping 0.7, density scaling; walls fixed at the vessel). Every
+/// sphere is scaled by the same factor, so their relative sizes stay those given.
+///
+/// This is how the grain seeds are distributed (Potyondy's material genesis at the seed scale,
+/// Zhao et al. 2021 step 1): the seeds fill the vessel as densely as a packing does.
+///
+/// # Errors
+/// `radius` empty or not finite and positive, or insertion failed even at a solid fraction 0.2.
+pub fn pack_spheres(
+    radius: &[Real],
+    vessel: &Vessel,
+    modulus: Real,
+    stress: Real,
+    rng: &mut gtm_core::rng::GtmRng,
+) -> Result<SpherePacking> {
+    vessel.validate()?;
+    if radius.is_empty() {
+        return Err(GtmError::invalid("seeds", 0, "no sphere to pack"));
+    }
+    if let Some((k, r)) = radius
+        .iter()
+        .enumerate()
+        .find(|(_, r)| !(r.is_finite() && **r > 0.0))
+    {
+        return Err(GtmError::invalid(
+            format!("seeds[{k}].radius_m"),
+            r,
+            "a radius must be finite and positive",
+        ));
+    }
+    let mut order: Vec<usize> = (0..radius.len()).collect();
+    order.sort_by(|&a, &b| radius[b].total_cmp(&radius[a]).then(a.cmp(&b)));
+    let sorted: Vec<Real> = order.iter().map(|&k| radius[k]).collect();
+    let volume = vessel.volume();
+    let vs: Real = sorted.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
+    let mut fraction = INITIAL_SOLID_FRACTION;
+    let (s0, pos) = loop {
+        let s0 = (fraction * volume / vs).cbrt();
+        let r: Vec<Real> = sorted.iter().map(|r| r * s0).collect();
+        match insert(vessel, &r, rng) {
+            Ok(pos) => break (s0, pos),
+            Err(e) if fraction < 0.2 => return Err(e),
+            Err(_) => fraction -= 0.03,
+        }
+    };
+    let mat = Material {
+        name: "seeds".into(),
+        density_kg_m3: 2650.0,
+        effective_modulus_pa: modulus,
+        stiffness_ratio: 1.0,
+        friction: 0.0,
+        normal_damping_ratio: 0.0,
+        shear_damping_ratio: 0.0,
+    };
+    let cm = ContactMaterial::of(&mat);
+    let mut particles = ParticleStore::new();
+    for (x, r) in pos.iter().zip(&sorted) {
+        particles.push(*x, *r * s0, mat.density_kg_m3, 0)?;
+    }
+    let rmin = sorted.last().copied().unwrap_or(0.0) * s0;
+    let settings = SimSettings {
+        density_scaling: true,
+        local_damping: 0.7,
+        timestep_factor: FRICTIONLESS_TIMESTEP_FACTOR,
+        skin_m: Some(0.2 * rmin),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(particles, vec![mat], vessel.walls(cm), settings)?;
+    let mut scale = s0;
+    let s1 = (SPHERE_GROWTH_FRACTION * volume / vs).cbrt().max(s0);
+    let g = (s1 / s0).powf(1.0 / GROWTH_UPDATES as Real);
+    for _ in 0..GROWTH_UPDATES {
+        sim.run(SERVO_INTERVAL)?;
+        scale *= g;
+        scale_radii(&mut sim, g)?;
+    }
+    sim.run(4 * SERVO_INTERVAL)?;
+    let tol = Tolerance {
+        mean: 0.1,
+        wall: 0.2,
+        ufr: 0.1,
+        hold: 2,
+        min_steps: 0,
+    };
+    let eq = radius_servo(&mut sim, stress, volume, tol, MAX_SERVO_STEPS)?;
+    scale *= eq.scale;
+    let mut out_pos = vec![Vec3::ZERO; radius.len()];
+    let mut out_r = vec![0.0; radius.len()];
+    for (slot, &k) in order.iter().enumerate() {
+        out_pos[k] = sim.particles.pos[slot];
+        out_r[k] = sim.particles.radius[slot];
+    }
+    Ok(SpherePacking {
+        pos: out_pos,
+        radius: out_r,
+        scale,
+        converged: eq.converged,
+        stress_pa: eq.stress,
+        dem_steps: sim.step,
+    })
+}
+
 /// Pack a specimen (module docs). `progress(stage, fraction)` is called now and then.
 ///
 /// # Errors
@@ -937,7 +1077,7 @@ pub fn pack(
     let mut left = floaters(&sim, &ghost);
     let mut last_cut = 0usize;
     for round in 0..=REMOVAL_ROUNDS {
-        if left == 0 || !stress_ok(&sim) {
+        if !pk.remove_floaters || left == 0 || !stress_ok(&sim) {
             break;
         }
         let keep = three_core(&sim, &ghost);

@@ -33,7 +33,7 @@ use std::f64::consts::PI;
 use texture::{contact_classes, grow, mask, place_seeds, NO_GRAIN};
 
 /// Version of the genesis/texture algorithms, part of the cache key.
-pub const ALGORITHM_VERSION: u32 = 5;
+pub const ALGORITHM_VERSION: u32 = 6;
 
 /// What specimen to build.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -134,6 +134,41 @@ pub fn generate(
     apply_texture(rock, &packed, spec, progress)
 }
 
+/// Mean neighbours per particle within each gap of [`stats::NEIGHBOUR_GAP_RATIOS`] (times the
+/// mean radius).
+fn neighbour_counts(pos: &[gtm_core::Vec3], radius: &[Real]) -> Vec<stats::NeighbourCount> {
+    let n = pos.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let rmean = radius.iter().sum::<Real>() / n as Real;
+    let gmax = stats::NEIGHBOUR_GAP_RATIOS
+        .iter()
+        .copied()
+        .fold(0.0, Real::max)
+        * rmean;
+    let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, gmax);
+    nl.rebuild(pos, radius);
+    let mut counts = [0usize; stats::NEIGHBOUR_GAP_RATIOS.len()];
+    for &[i, j] in nl.candidates() {
+        let (i, j) = (i as usize, j as usize);
+        let gap = (pos[j] - pos[i]).length() - radius[i] - radius[j];
+        for (c, &g) in counts.iter_mut().zip(&stats::NEIGHBOUR_GAP_RATIOS) {
+            if gap <= g * rmean {
+                *c += 1;
+            }
+        }
+    }
+    stats::NEIGHBOUR_GAP_RATIOS
+        .iter()
+        .zip(counts)
+        .map(|(&g, c)| stats::NeighbourCount {
+            gap_ratio: g,
+            mean_neighbours: 2.0 * c as Real / n as Real,
+        })
+        .collect()
+}
+
 /// Touching pairs (gap ≤ 0), sorted, as install_bonds(0.0, …) sees them.
 fn touching_pairs(p: &ParticleStore) -> Vec<[u32; 2]> {
     let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 0.0);
@@ -196,10 +231,11 @@ pub fn apply_texture(
     let vtot: Real = vol.iter().sum();
     let target: Vec<Real> = rock.minerals.iter().map(|m| m.volume_fraction).collect();
     let mut weights = target.clone();
-    let mut best: Option<(Real, Vec<texture::Seed>, Vec<u32>, usize)> = None;
+    let mut best: Option<(Real, Vec<texture::Seed>, Vec<u32>, usize, Real)> = None;
     for it in 0..8 {
         progress("texture", it as f64 / 8.0);
-        let seeds = place_seeds(rock, &packed.vessel, &shapes, &weights, spec.seed)?;
+        let placement = place_seeds(rock, &packed.vessel, &shapes, &weights, spec.seed)?;
+        let seeds = placement.seeds;
         if seeds.is_empty() {
             return Err(GtmError::invalid(
                 "minerals",
@@ -217,7 +253,7 @@ pub fn apply_texture(
             .map(|m| (frac[m] - target[m]).abs())
             .fold(0.0, Real::max);
         if best.as_ref().is_none_or(|b| dev < b.0) {
-            best = Some((dev, seeds, grain, rounds));
+            best = Some((dev, seeds, grain, rounds, placement.scale));
         }
         if dev < 0.005 {
             break;
@@ -228,8 +264,8 @@ pub fn apply_texture(
         let ws: Real = weights.iter().sum();
         weights.iter_mut().for_each(|w| *w /= ws);
     }
-    let (_, seeds, grain, rounds) = best.expect("at least one try");
-    finish_texture(rock, packed, seeds, &grain, rounds, t0, progress)
+    let (_, seeds, grain, rounds, scale) = best.expect("at least one try");
+    finish_texture(rock, packed, seeds, &grain, (rounds, scale), t0, progress)
 }
 
 /// The single-mineral model of stage-1 calibration (grain-texture.md): the packing `packed`
@@ -266,16 +302,17 @@ pub fn single_mineral_specimen(
         b: half,
     };
     let grain = vec![0u32; packed.particles.len()];
-    finish_texture(&one, packed, vec![seed], &grain, 0, t0, progress)
+    finish_texture(&one, packed, vec![seed], &grain, (0, 1.0), t0, progress)
 }
 
 /// Steps 2–4 of [`apply_texture`] for a given grain assignment: materials, bonds, statistics.
+/// `(rounds, seed_scale)`: growth rounds and the seed packing's scale.
 fn finish_texture(
     rock: &Rock,
     packed: &PackedSpecimen,
     seeds: Vec<texture::Seed>,
     grain: &[u32],
-    rounds: usize,
+    (rounds, seed_scale): (usize, Real),
     t0: std::time::Instant,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Specimen> {
@@ -309,8 +346,16 @@ fn finish_texture(
             shear_damping_ratio: 0.0,
         })
         .collect();
+    // Bonds at every pair with gap ≤ g_i min(R_i, R_j) (0: touching pairs). The Verlet skin must
+    // cover the largest installation gap; it is the default (10 % of the mean radius) unless
+    // that is smaller.
+    let gap_ratio = rock.packing.installation_gap_ratio;
+    let rmax = p0.radius.iter().copied().fold(0.0, Real::max);
+    let rmean = p0.radius.iter().sum::<Real>() / n.max(1) as Real;
+    let gap_max = gap_ratio * rmax;
     let settings = SimSettings {
         local_damping: 0.7,
+        skin_m: (gap_max > 0.1 * rmean).then_some(1.01 * gap_max),
         ..Default::default()
     };
     let mut sim = Simulation::new(ps, materials, vec![], settings)?;
@@ -319,7 +364,10 @@ fn finish_texture(
     let mut err: Option<GtmError> = None;
     {
         let p = sim.particles.clone();
-        sim.install_bonds(0.0, |c| {
+        sim.install_bonds(gap_max, |c| {
+            if c.gap > gap_ratio * p.radius[c.i].min(p.radius[c.j]) {
+                return None;
+            }
             match texture::bond_for(
                 &classes,
                 s,
@@ -345,7 +393,7 @@ fn finish_texture(
         &sim,
         &classes,
         &seeds,
-        rounds,
+        (rounds, seed_scale),
         t0.elapsed().as_secs_f64(),
     );
     progress("done", 1.0);
@@ -364,7 +412,7 @@ pub fn compute_stats(
     sim: &Simulation,
     classes: &[ContactClass],
     seeds: &[texture::Seed],
-    growth_rounds: usize,
+    (growth_rounds, seed_scale): (usize, Real),
     texture_time_s: Real,
 ) -> SpecimenStats {
     let p = &sim.particles;
@@ -399,22 +447,41 @@ pub fn compute_stats(
     for i in 0..n {
         members[p.grain[i] as usize].push(i);
     }
+    let porosity = 1.0 - vtot / packed.vessel.volume();
     let mut per_min_ar: Vec<Vec<Real>> = vec![Vec::new(); s];
     let mut per_min_ax: Vec<Vec<gtm_core::Vec3>> = vec![Vec::new(); s];
+    let mut per_min_d: Vec<Vec<Real>> = vec![Vec::new(); s];
     let mut grains = vec![0usize; s];
+    let mut grain_stats = Vec::new();
     for (g, mem) in members.iter().enumerate() {
         if mem.is_empty() {
             continue;
         }
         let m = seeds[g].mineral as usize;
         grains[m] += 1;
+        let vp: Real = mem.iter().map(|&i| vol[i]).sum();
+        let d_eq = (6.0 * vp / (PI * (1.0 - porosity).max(1e-9))).cbrt();
+        per_min_d[m].push(d_eq);
+        let mut shape = (None, None, None);
         if mem.len() >= stats::MIN_PARTICLES_FOR_SHAPE {
             let pos: Vec<_> = mem.iter().map(|&i| p.pos[i]).collect();
             let rad: Vec<_> = mem.iter().map(|&i| p.radius[i]).collect();
             let (ar, ax) = cluster_shape(&pos, &rad);
             per_min_ar[m].push(ar);
             per_min_ax[m].push(ax);
+            let (dd, dip) = axis_angles_deg(ax);
+            shape = (Some(ar), Some(dd), Some(dip));
         }
+        grain_stats.push(stats::GrainStats {
+            grain: g as u32,
+            mineral: m as u32,
+            particles: mem.len(),
+            equivalent_diameter_m: d_eq,
+            seed_diameter_m: 2.0 * seeds[g].radius / seed_scale,
+            aspect_ratio: shape.0,
+            dip_direction_deg: shape.1,
+            dip_angle_deg: shape.2,
+        });
     }
     let mean = |v: &[Real]| {
         if v.is_empty() {
@@ -441,7 +508,20 @@ pub fn compute_stats(
                     np += 1;
                 }
             }
+            let d = &per_min_d[m];
+            let dmean = if d.is_empty() { 0.0 } else { mean(d) };
+            let dstd = if d.len() > 1 {
+                (d.iter().map(|x| (x - dmean).powi(2)).sum::<Real>() / (d.len() - 1) as Real).sqrt()
+            } else {
+                0.0
+            };
             MineralStats {
+                seed_diameter_min_m: rock.minerals[m].seed_diameter_min,
+                seed_diameter_max_m: rock.minerals[m].seed_diameter_max,
+                grain_diameter_mean_m: dmean,
+                grain_diameter_std_m: dstd,
+                grain_diameter_min_m: d.iter().copied().fold(Real::INFINITY, Real::min).min(dmean),
+                grain_diameter_max_m: d.iter().copied().fold(0.0, Real::max),
                 name: rock.minerals[m].name.clone(),
                 target_percent: 100.0 * rock.minerals[m].volume_fraction,
                 achieved_percent: 100.0 * vm / vtot,
@@ -456,9 +536,19 @@ pub fn compute_stats(
     let all_ar: Vec<Real> = per_min_ar.iter().flatten().copied().collect();
     let all_ax: Vec<gtm_core::Vec3> = per_min_ax.iter().flatten().copied().collect();
     let (dd, dip) = angles(&all_ax);
+    let rmax = p.radius.iter().copied().fold(0.0, Real::max);
+    let interior = packed
+        .vessel
+        .measurement_sphere(4.0 * rmax)
+        .map(|(c, r)| (stats::measured_porosity(&p.pos, &p.radius, c, r), r));
     SpecimenStats {
+        interior_porosity: interior.map(|x| x.0),
+        interior_sphere_radius_m: interior.map(|x| x.1),
+        neighbours: neighbour_counts(&p.pos, &p.radius),
+        seed_packing_scale: seed_scale,
+        grains: grain_stats,
         particles: n,
-        porosity: 1.0 - vtot / packed.vessel.volume(),
+        porosity,
         coordination_number: if n > 0 {
             2.0 * nb as Real / n as Real
         } else {

@@ -99,6 +99,17 @@ pub struct PackingFile {
     pub isotropic_stress_mpa: Real,
     /// Particle-count rule.
     pub particles: ParticleRule,
+    /// Remove the particles left with fewer than 3 contacts at the end of genesis (default
+    /// `false`: they stay, as in Potyondy & Cundall's procedure, which only enlarges floaters, and
+    /// PFC's material genesis, where floater elimination is optional).
+    #[serde(default)]
+    pub remove_floaters: bool,
+    /// Installation gap ratio g_i / R: bonds are installed at every particle pair whose surface
+    /// gap is at most this ratio times the smaller radius of the two \[-\] (default 0: touching
+    /// pairs only, as Zhao et al. 2021 write "a contact will be built only if two particles just
+    /// touch each other"; PFC's material genesis has an installation gap g_i for this).
+    #[serde(default)]
+    pub installation_gap_ratio: Real,
 }
 
 /// Grain-boundary attenuation coefficients (Eq. 7–8).
@@ -237,6 +248,12 @@ pub struct Packing {
     pub isotropic_stress: Real,
     /// Particle-count rule.
     pub particles: ParticleRule,
+    /// Remove the floaters left at the end of genesis ([`PackingFile::remove_floaters`]).
+    #[serde(default)]
+    pub remove_floaters: bool,
+    /// Installation gap ratio g_i / R ([`PackingFile::installation_gap_ratio`]) \[-\].
+    #[serde(default)]
+    pub installation_gap_ratio: Real,
 }
 
 impl Packing {
@@ -315,6 +332,8 @@ impl Rock {
                 stiffness_ratio: f.packing.stiffness_ratio,
                 isotropic_stress: f.packing.isotropic_stress_mpa * MPA,
                 particles: f.packing.particles,
+                remove_floaters: f.packing.remove_floaters,
+                installation_gap_ratio: f.packing.installation_gap_ratio,
             },
             attenuation: f.attenuation,
         }
@@ -399,6 +418,15 @@ impl Rock {
         require_positive("packing.effective_modulus_gpa", pk.effective_modulus / GPA)?;
         require_positive("packing.stiffness_ratio", pk.stiffness_ratio)?;
         require_positive("packing.isotropic_stress_mpa", pk.isotropic_stress / MPA)?;
+        if !(pk.installation_gap_ratio.is_finite()
+            && (0.0..=0.5).contains(&pk.installation_gap_ratio))
+        {
+            return Err(GtmError::invalid(
+                "packing.installation_gap_ratio",
+                pk.installation_gap_ratio,
+                "must be between 0 (touching pairs only) and 0.5 (gaps up to half the smaller radius)",
+            ));
+        }
         match pk.particles {
             ParticleRule::Porosity(n) => {
                 if !(n.is_finite() && n > 0.0 && n < 1.0) {
@@ -499,6 +527,8 @@ impl Rock {
                 stiffness_ratio: self.packing.stiffness_ratio,
                 isotropic_stress_mpa: self.packing.isotropic_stress / MPA,
                 particles: self.packing.particles,
+                remove_floaters: self.packing.remove_floaters,
+                installation_gap_ratio: self.packing.installation_gap_ratio,
             },
             attenuation: self.attenuation,
         }

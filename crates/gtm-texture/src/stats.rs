@@ -107,6 +107,87 @@ pub struct MineralStats {
     pub mean_dip_direction_deg: Real,
     /// Dip angle of the mean long axis \[deg\].
     pub mean_dip_angle_deg: Real,
+    /// Smallest requested seed (grain) diameter D_min \[m\].
+    #[serde(default)]
+    pub seed_diameter_min_m: Real,
+    /// Largest requested seed (grain) diameter D_max \[m\].
+    #[serde(default)]
+    pub seed_diameter_max_m: Real,
+    /// Mean equivalent diameter of its grains \[m\] ([`GrainStats::equivalent_diameter_m`]).
+    #[serde(default)]
+    pub grain_diameter_mean_m: Real,
+    /// Sample standard deviation of the grains' equivalent diameters \[m\] (0 for one grain).
+    #[serde(default)]
+    pub grain_diameter_std_m: Real,
+    /// Smallest grain equivalent diameter \[m\].
+    #[serde(default)]
+    pub grain_diameter_min_m: Real,
+    /// Largest grain equivalent diameter \[m\].
+    #[serde(default)]
+    pub grain_diameter_max_m: Real,
+}
+
+/// One grain (particle cluster) of a textured specimen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GrainStats {
+    /// Grain id (index of its seed).
+    pub grain: u32,
+    /// Mineral index.
+    pub mineral: u32,
+    /// Particles in the grain.
+    pub particles: usize,
+    /// Equivalent diameter with the pore share: the diameter of the sphere of volume
+    /// `V_p / (1 − n)`, `V_p` the volume of the grain's particles and `n` the specimen's porosity,
+    /// `D = (6 V_p / (π (1 − n)))^(1/3)` \[m\].
+    pub equivalent_diameter_m: Real,
+    /// Diameter of its seed as drawn, before the seed packing scaled it \[m\].
+    pub seed_diameter_m: Real,
+    /// Measured aspect ratio ([`cluster_shape`]); none below [`MIN_PARTICLES_FOR_SHAPE`] particles.
+    pub aspect_ratio: Option<Real>,
+    /// Dip direction of the measured long axis \[deg\].
+    pub dip_direction_deg: Option<Real>,
+    /// Dip angle of the measured long axis \[deg\].
+    pub dip_angle_deg: Option<Real>,
+}
+
+/// Mean number of neighbours per particle whose surface gap is at most `gap_ratio` times the mean
+/// particle radius (gap 0: touching).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NeighbourCount {
+    /// Gap limit / mean radius \[-\].
+    pub gap_ratio: Real,
+    /// Mean neighbours per particle `2 N_pairs / N` \[-\].
+    pub mean_neighbours: Real,
+}
+
+/// Gap limits (relative to the mean radius) of [`SpecimenStats::neighbours`].
+pub const NEIGHBOUR_GAP_RATIOS: [Real; 5] = [0.0, 0.01, 0.05, 0.1, 0.2];
+
+/// Porosity inside a measurement sphere (as PFC measures it): `1 − Σ V(p ∩ S) / V(S)`, with the
+/// exact volume of the lens where a particle of radius `r` at distance `d` from the centre cuts
+/// the sphere of radius `R`: `π (R + r − d)² (d² + 2dr − 3r² + 2dR + 6rR − 3R²) / (12 d)`.
+pub fn measured_porosity(pos: &[Vec3], radius: &[Real], centre: Vec3, big_r: Real) -> Real {
+    let mut solid = 0.0;
+    for (p, &r) in pos.iter().zip(radius) {
+        solid += sphere_overlap_volume((*p - centre).length(), r, big_r);
+    }
+    1.0 - solid / (4.0 / 3.0 * std::f64::consts::PI * big_r.powi(3))
+}
+
+/// Volume shared by spheres of radii `r` and `big_r` whose centres are `d` apart (see
+/// [`measured_porosity`]).
+pub fn sphere_overlap_volume(d: Real, r: Real, big_r: Real) -> Real {
+    use std::f64::consts::PI;
+    if d >= r + big_r {
+        0.0
+    } else if d + r.min(big_r) <= r.max(big_r) {
+        4.0 / 3.0 * PI * r.min(big_r).powi(3)
+    } else {
+        PI * (big_r + r - d).powi(2)
+            * (d * d + 2.0 * d * r - 3.0 * r * r + 2.0 * d * big_r + 6.0 * r * big_r
+                - 3.0 * big_r * big_r)
+            / (12.0 * d)
+    }
 }
 
 /// Grains with fewer particles are left out of the shape statistics.
@@ -166,6 +247,22 @@ pub struct SpecimenStats {
     pub genesis_time_s: Real,
     /// Texture wall time (seeds to bonds) \[s\].
     pub texture_time_s: Real,
+    /// Porosity inside the largest measurement sphere that stays two largest particle diameters
+    /// clear of the vessel walls ([`measured_porosity`]); none when the vessel is too small.
+    #[serde(default)]
+    pub interior_porosity: Option<Real>,
+    /// Radius of that measurement sphere \[m\].
+    #[serde(default)]
+    pub interior_sphere_radius_m: Option<Real>,
+    /// Touching and near-touching neighbours ([`NEIGHBOUR_GAP_RATIOS`]).
+    #[serde(default)]
+    pub neighbours: Vec<NeighbourCount>,
+    /// Seed packing: final / drawn seed diameter (the same factor for every seed).
+    #[serde(default)]
+    pub seed_packing_scale: Real,
+    /// Every grain.
+    #[serde(default)]
+    pub grains: Vec<GrainStats>,
 }
 
 /// Principal axis of the orientation tensor `Σ u uᵀ` of unit axes (sign-free mean direction).
@@ -206,6 +303,39 @@ mod tests {
             assert!((vals[k] - l[k]).abs() < 1e-12, "{vals:?}");
             assert!((vecs[k].dot(e[k]).abs() - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn lens_volume_limits_and_a_numerical_check() {
+        use std::f64::consts::PI;
+        let v = |r: Real| 4.0 / 3.0 * PI * r.powi(3);
+        assert_eq!(sphere_overlap_volume(3.0, 1.0, 2.0), 0.0);
+        assert!((sphere_overlap_volume(0.5, 1.0, 2.0) - v(1.0)).abs() < 1e-12);
+        assert!((sphere_overlap_volume(0.5, 2.0, 1.0) - v(1.0)).abs() < 1e-12);
+        // Touching from inside: the formula's limit is the whole small sphere.
+        assert!((sphere_overlap_volume(1.0 - 1e-12, 1.0, 2.0) - v(1.0)).abs() < 1e-9);
+        // Half-way: midpoint rule over a grid for r = 1, R = 1.5, d = 1.8.
+        let (r, big_r, d) = (1.0, 1.5, 1.8);
+        let h = 0.02;
+        let mut count = 0usize;
+        let n = (2.0 / h) as i64;
+        for i in -n..n {
+            for j in -n..n {
+                for k in -n..n {
+                    let p = Vec3::new(i as Real + 0.5, j as Real + 0.5, k as Real + 0.5) * h;
+                    if p.length_squared() <= r * r
+                        && (p - Vec3::new(d, 0.0, 0.0)).length_squared() <= big_r * big_r
+                    {
+                        count += 1;
+                    }
+                }
+            }
+        }
+        let mc = count as Real * h.powi(3);
+        let exact = sphere_overlap_volume(d, r, big_r);
+        assert!((mc - exact).abs() < 5e-3 * v(1.0), "{mc} vs {exact}");
+        // Porosity of one particle filling the measurement sphere exactly is 0.
+        assert!(measured_porosity(&[Vec3::ZERO], &[2.0], Vec3::ZERO, 1.0).abs() < 1e-12);
     }
 
     #[test]

@@ -17,12 +17,11 @@ use std::f64::consts::PI;
 /// Sentinel grain id of a gap ball (no grain yet).
 pub const NO_GRAIN: u32 = u32::MAX;
 
-/// Total volume of the seed spheres as a fraction of the vessel volume (split between minerals in
-/// proportion to their target fractions).
-pub const SEED_FILL: Real = 0.30;
-
-/// Largest random positions tried per seed.
-const SEED_TRIES: usize = 20_000;
+/// Volume of the drawn seed spheres as a fraction of the vessel volume (split between minerals
+/// in proportion to their target fractions): the seeds are drawn at the size of the grains they
+/// become, so together they are as large as the specimen, and the seed packing
+/// ([`place_seeds`]) scales them down until they fit.
+pub const SEED_FILL: Real = 1.0;
 
 /// A grain seed: a sphere of radius `radius` at `centre`, of mineral `mineral`, masked by the
 /// prolate spheroid of its mineral's shape.
@@ -63,12 +62,16 @@ pub fn spheroid(shape: &GrainShape, r: Real) -> (Vec3, Real, Real) {
     (Vec3::new(cz * cy, sz * cy, -sy), lam * lam * r, r / lam)
 }
 
-/// Step 1: place non-overlapping seed spheres. For each mineral, diameters uniform in
-/// `[D_min, D_max]` are drawn (stream `rng_stream(seed, 100 + m)`) until the mineral's seed volume
-/// reaches `weight_m · SEED_FILL · V` (the last seed is kept when that brings the volume closer
-/// to the target). All seeds are then placed largest first (ties: mineral, then draw order) by
-/// random sequential insertion (stream `rng_stream(seed, 99)`): centre uniform in the vessel, no
-/// overlap with seeds placed before. A seed that finds no room after 20,000 tries is dropped.
+/// Step 1: distribute the grain seeds as a packing (Zhao et al. 2021 step 1: Potyondy's material
+/// genesis at the seed scale). For each mineral, diameters uniform in `[D_min, D_max]` are drawn
+/// (stream `rng_stream(seed, 100 + m)`) until the mineral's seed volume reaches
+/// `weight_m · SEED_FILL · V` (the last seed is kept when that brings the volume closer to the
+/// target). The seeds are then packed together ([`crate::genesis::pack_spheres`], stream
+/// `rng_stream(seed, 99)`, the rock's packing modulus divided by
+/// [`crate::genesis::SOFT_MODULUS_RATIO`] and its isotropic stress): a frictionless jammed
+/// packing in the vessel, every seed scaled by the same factor `s` (about 0.8), so a seed of
+/// drawn diameter `D` ends as a sphere of diameter `s D` and its grain, once the gap balls are
+/// grown into (about `1/s³` of its seed's volume), is about `D` across again.
 ///
 /// `weights` are the per-mineral seed-volume targets (the volume fractions, possibly corrected by
 /// [`crate::apply_texture`]).
@@ -78,9 +81,9 @@ pub fn place_seeds(
     shapes: &[GrainShape],
     weights: &[Real],
     seed: u64,
-) -> Result<Vec<Seed>> {
+) -> Result<SeedPlacement> {
     let v = vessel.volume();
-    let mut list: Vec<(Real, u32, usize)> = Vec::new();
+    let mut list: Vec<(Real, u32)> = Vec::new();
     for (m, min) in rock.minerals.iter().enumerate() {
         if min.seed_diameter_max > vessel.min_extent() {
             return Err(GtmError::invalid(
@@ -95,7 +98,6 @@ pub fn place_seeds(
         let target = weights[m] * SEED_FILL * v;
         let mut rng = rng_stream(seed, 100 + m as u64);
         let mut vol = 0.0;
-        let mut k = 0;
         loop {
             let d = if min.seed_diameter_max > min.seed_diameter_min {
                 rng.random_range(min.seed_diameter_min..=min.seed_diameter_max)
@@ -106,38 +108,60 @@ pub fn place_seeds(
             if vol + sv > target && (vol + sv - target) > (target - vol) {
                 break;
             }
-            list.push((0.5 * d, m as u32, k));
+            list.push((0.5 * d, m as u32));
             vol += sv;
-            k += 1;
             if vol >= target {
                 break;
             }
         }
     }
-    list.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
-    let mut rng = rng_stream(seed, 99);
-    let mut seeds: Vec<Seed> = Vec::with_capacity(list.len());
-    for (r, m, _) in list {
-        for _ in 0..SEED_TRIES {
-            let c = vessel.random_point(0.0, &mut rng);
-            if seeds
-                .iter()
-                .all(|s| (s.centre - c).length_squared() >= (s.radius + r).powi(2))
-            {
-                let (axis, a, b) = spheroid(&shapes[m as usize], r);
-                seeds.push(Seed {
-                    centre: c,
-                    radius: r,
-                    mineral: m,
-                    axis,
-                    a,
-                    b,
-                });
-                break;
-            }
-        }
+    if list.is_empty() {
+        return Ok(SeedPlacement {
+            seeds: Vec::new(),
+            scale: 1.0,
+            converged: true,
+        });
     }
-    Ok(seeds)
+    let radii: Vec<Real> = list.iter().map(|x| x.0).collect();
+    let mut rng = rng_stream(seed, 99);
+    let packing = crate::genesis::pack_spheres(
+        &radii,
+        vessel,
+        rock.packing.effective_modulus / crate::genesis::SOFT_MODULUS_RATIO,
+        rock.packing.isotropic_stress,
+        &mut rng,
+    )?;
+    let seeds = list
+        .iter()
+        .zip(packing.pos.iter().zip(&packing.radius))
+        .map(|(&(_, m), (&centre, &r))| {
+            let (axis, a, b) = spheroid(&shapes[m as usize], r);
+            Seed {
+                centre,
+                radius: r,
+                mineral: m,
+                axis,
+                a,
+                b,
+            }
+        })
+        .collect();
+    Ok(SeedPlacement {
+        seeds,
+        scale: packing.scale,
+        converged: packing.converged,
+    })
+}
+
+/// The grain seeds of [`place_seeds`] and how their packing went.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeedPlacement {
+    /// The seeds (index = grain id).
+    pub seeds: Vec<Seed>,
+    /// Packed / drawn seed radius (the same for every seed).
+    pub scale: Real,
+    /// Whether the seed packing's radius servo met its criteria.
+    pub converged: bool,
 }
 
 /// Step 3: each particle centre inside one or more spheroids joins the grain (seed index) whose

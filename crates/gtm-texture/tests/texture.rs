@@ -147,7 +147,7 @@ fn same_seed_same_specimen_bit_for_bit() {
 }
 
 #[test]
-fn small_specimen_reaches_sigma0_without_floaters() {
+fn small_specimen_reaches_sigma0_and_keeps_its_particles() {
     let p = packed();
     eprintln!(
         "{} particles, sigma {:.4e} / {:.4e}, walls {:?}, ufr {:.2e}, enlarged {} removed {} left {}, scale {:.4}, {} steps, {:.1} s",
@@ -159,12 +159,136 @@ fn small_specimen_reaches_sigma0_without_floaters() {
     for (name, s) in &p.wall_stress_pa {
         assert!((s / p.target_stress_pa - 1.0).abs() <= 0.1, "{name} {s}");
     }
+    // Floaters are enlarged, not removed (remove_floaters: false).
+    assert_eq!(p.floaters_removed, 0);
+    assert_eq!(p.particles.len(), p.created);
+    assert!(p.floaters_left * 10 <= p.created, "{}", p.floaters_left);
+}
+
+#[test]
+fn floater_removal_on_request_leaves_none() {
+    let mut r = rock();
+    r.packing.remove_floaters = true;
+    let p = pack(&r, &vessel(), 7, &mut |_, _| {}).unwrap();
     assert_eq!(p.floaters_left, 0);
+    assert!(p.floaters_removed > 0);
+    assert_eq!(p.particles.len() + p.floaters_removed, p.created);
     assert!(
         p.floaters_removed * 10 <= p.created,
         "{}",
         p.floaters_removed
     );
+}
+
+/// Issue 13: the seeds are a packing (solid fraction of the seed spheres about that of a
+/// jammed packing, not the 0.3–0.4 where random insertion jams), so each grain grows to about
+/// its drawn seed size: the mean equivalent diameter of every mineral with at least 3 grains lies
+/// in its seed range widened by 15 %.
+#[test]
+fn seeds_are_a_packing_and_grains_have_the_requested_size() {
+    let sp = texture(7);
+    let v = vessel().volume();
+    let seed_fraction: f64 = sp
+        .seeds
+        .iter()
+        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
+        .sum::<f64>()
+        / v;
+    assert!(
+        (0.45..0.7).contains(&seed_fraction),
+        "seed solid fraction {seed_fraction}"
+    );
+    let st = &sp.stats;
+    assert!((st.seed_packing_scale - (seed_fraction).cbrt()).abs() < 0.02);
+    for g in &st.grains {
+        let s = &sp.seeds[g.grain as usize];
+        assert!((g.seed_diameter_m - 2.0 * s.radius / st.seed_packing_scale).abs() < 1e-12);
+    }
+    let r = rock();
+    for (m, ms) in st.minerals.iter().enumerate() {
+        assert_eq!(
+            st.grains.iter().filter(|g| g.mineral as usize == m).count(),
+            ms.grains
+        );
+        if ms.grains < 3 {
+            continue;
+        }
+        let (lo, hi) = (
+            r.minerals[m].seed_diameter_min,
+            r.minerals[m].seed_diameter_max,
+        );
+        assert!(
+            ms.grain_diameter_mean_m >= 0.85 * lo && ms.grain_diameter_mean_m <= 1.15 * hi,
+            "{}: mean {} mm, seeds {}-{} mm",
+            ms.name,
+            ms.grain_diameter_mean_m * 1e3,
+            lo * 1e3,
+            hi * 1e3
+        );
+        assert!(ms.grain_diameter_min_m <= ms.grain_diameter_mean_m);
+        assert!(ms.grain_diameter_max_m >= ms.grain_diameter_mean_m);
+    }
+    // Interior porosity and neighbour counts are reported and consistent.
+    let n_in = st.interior_porosity.expect("12 mm box has an interior");
+    assert!(
+        n_in > 0.25 && n_in < st.porosity + 0.02,
+        "{n_in} {}",
+        st.porosity
+    );
+    let touching = st.neighbours[0].mean_neighbours;
+    assert!(
+        (touching - st.coordination_number).abs() < 1e-9,
+        "{touching}"
+    );
+    for w in st.neighbours.windows(2) {
+        assert!(w[1].mean_neighbours >= w[0].mean_neighbours);
+    }
+}
+
+/// A positive installation gap bonds near-touching pairs too: more bonds, none at a gap above
+/// g_i min(R_i, R_j), and the touching pairs' bonds unchanged.
+#[test]
+fn installation_gap_bonds_near_touching_pairs() {
+    let a = texture(7);
+    let mut r = rock();
+    r.packing.installation_gap_ratio = 0.1;
+    let b = apply_texture(
+        &r,
+        packed(),
+        &SpecimenSpec::new(vessel(), 7),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let (na, nb) = (
+        a.sim.flat_joints().len() + a.sim.parallel_bonds().len(),
+        b.sim.flat_joints().len() + b.sim.parallel_bonds().len(),
+    );
+    assert!(nb > na, "{nb} vs {na}");
+    let p = &b.sim.particles;
+    let mut touching = 0;
+    for pr in b
+        .sim
+        .flat_joints()
+        .pairs
+        .iter()
+        .chain(&b.sim.parallel_bonds().pairs)
+    {
+        let (i, j) = (pr[0] as usize, pr[1] as usize);
+        let gap = (p.pos[j] - p.pos[i]).length() - p.radius[i] - p.radius[j];
+        assert!(
+            gap <= 0.1 * p.radius[i].min(p.radius[j]) * (1.0 + 1e-12),
+            "{gap}"
+        );
+        if gap <= 0.0 {
+            touching += 1;
+        }
+    }
+    assert_eq!(touching, na);
+    assert!(b.stats.coordination_number > a.stats.coordination_number);
+    let mut bad = rock();
+    bad.packing.installation_gap_ratio = -0.1;
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("packing.installation_gap_ratio"), "{e}");
 }
 
 /// Must-show 6, second half: another seed gives another specimen (new packing and new texture)
@@ -262,7 +386,7 @@ fn paper_specimen() {
     };
     let p = pack(&r, &v, 1, &mut |_, _| {}).unwrap();
     assert!((33_000..=38_000).contains(&p.particles.len()));
-    assert_eq!(p.floaters_left, 0);
+    assert_eq!(p.floaters_removed, 0);
     assert!((p.isotropic_stress_pa / p.target_stress_pa - 1.0).abs() <= 0.05);
     let mut last_ar = 0.0;
     let mut last_inter = 0.0;

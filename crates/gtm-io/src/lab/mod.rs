@@ -35,7 +35,8 @@
 //! A specimen directory ([`run_specimen_job`]) holds `specimen_stats.json`, `specimen.vtu`
 //! (particles with mineral and grain), `contacts.vtu` (bonded contacts at their contact points
 //! with class tag and law), `cross_section.png` (particles cut by the two mid planes, coloured by
-//! mineral) and `run.ron`. An envelope directory ([`run_envelope_job`]) holds one test run
+//! mineral), `grain_sizes.png` (histogram of the grains' equivalent diameters per mineral against
+//! the requested seed ranges; textured specimens) and `run.ron`. An envelope directory ([`run_envelope_job`]) holds one test run
 //! directory per test, `envelope.json` ([`EnvelopeReport`]), `envelope.png` and `run.ron`.
 //!
 //! # Specimens
@@ -796,6 +797,9 @@ pub fn run_specimen_job(job: &LabJob, progress: &mut ProgressFn) -> Result<Speci
     )?;
     files::write_specimen_vtu(tmp, &specimen.sim)?;
     plots::cross_section(&tmp.join("cross_section.png"), &specimen.sim, &job.rock)?;
+    if !specimen.stats.grains.is_empty() {
+        plots::grain_size_histogram(&tmp.join("grain_sizes.png"), &specimen.stats)?;
+    }
     write_ron_atomic(&tmp.join("run.ron"), &job.record(None, Some(&specimen.sim)))?;
     stage.commit()?;
     Ok(SpecimenRun {

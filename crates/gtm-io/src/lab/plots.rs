@@ -381,3 +381,67 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
     }
     cv.write_png(path)
 }
+
+/// `grain_sizes.png`: per mineral, the histogram of the grains' equivalent diameters (step
+/// outline, 0.25 mm bins, grains per bin) with its requested seed range as a horizontal bar
+/// above the bars.
+pub(crate) fn grain_size_histogram(path: &Path, stats: &gtm_texture::SpecimenStats) -> Result<()> {
+    const BIN_MM: Real = 0.25;
+    let d_mm: Vec<Real> = stats
+        .grains
+        .iter()
+        .map(|g| 1e3 * g.equivalent_diameter_m)
+        .collect();
+    let seed_max = stats
+        .minerals
+        .iter()
+        .map(|m| 1e3 * m.seed_diameter_max_m)
+        .fold(0.0, Real::max);
+    let top = d_mm.iter().copied().fold(seed_max, Real::max);
+    let bins = ((top / BIN_MM).ceil() as usize + 1).max(1);
+    let mut hist = vec![vec![0usize; bins]; stats.minerals.len()];
+    for (g, d) in stats.grains.iter().zip(&d_mm) {
+        let b = ((d / BIN_MM) as usize).min(bins - 1);
+        hist[g.mineral as usize][b] += 1;
+    }
+    let hmax = hist.iter().flatten().copied().max().unwrap_or(0).max(1) as Real;
+    let mut p = LinePlot::new(
+        "grain equivalent diameters (bars: requested seed ranges)",
+        "equivalent diameter D (mm)",
+        "grains per 0.25 mm bin",
+    )
+    .x_range(0.0, bins as Real * BIN_MM)
+    .y_range(0.0, 1.7 * hmax + 1.0)
+    .legend(Legend::TopRight);
+    for (m, (h, min)) in hist.iter().zip(&stats.minerals).enumerate() {
+        let mut pts = vec![(0.0, 0.0)];
+        for (b, &c) in h.iter().enumerate() {
+            let (x0, x1) = (b as Real * BIN_MM, (b + 1) as Real * BIN_MM);
+            pts.push((x0, c as Real));
+            pts.push((x1, c as Real));
+        }
+        pts.push((bins as Real * BIN_MM, 0.0));
+        p = p.with(Series::new(
+            format!(
+                "{} ({} grains, mean {:.2} mm)",
+                min.name,
+                h.iter().sum::<usize>(),
+                1e3 * min.grain_diameter_mean_m
+            ),
+            pts,
+            colour(m),
+            SeriesStyle::Line,
+        ));
+        let y = hmax * (1.05 + 0.05 * m as Real);
+        p = p.with(hline(
+            String::new(),
+            y,
+            1e3 * min.seed_diameter_min_m,
+            1e3 * min
+                .seed_diameter_max_m
+                .max(min.seed_diameter_min_m + 0.1e-3),
+            m,
+        ));
+    }
+    p.write_png(path, W, H)
+}
