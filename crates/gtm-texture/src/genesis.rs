@@ -45,7 +45,12 @@
 //!    final criteria: mean wall stress within [`MEAN_STRESS_TOLERANCE`], every wall within
 //!    [`WALL_STRESS_TOLERANCE`], ratio ≤ [`UFR_TOLERANCE`], held for two checks; at most
 //!    [`MAX_SERVO_STEPS`].
-//! 8. **Removal.** If the stress criteria hold, the particles outside the 3-core of the contact
+//! 8. **Removal, on request only** (`packing.remove_floaters`, default `false`: the floaters left
+//!    after step 5 stay in the specimen, unbonded or bonded to one or two neighbours, as in
+//!    Potyondy & Cundall's procedure, which only enlarges them, and in PFC's material genesis,
+//!    where floater elimination is optional; on the 10 × 20 mm cylinder 80 of 2,311 particles,
+//!    and removing them raised the vessel porosity from 0.395 to 0.411).
+//!    If requested and the stress criteria hold, the particles outside the 3-core of the contact
 //!    graph (fewer than 3 active contacts, counted again after each removal, so a whole cascade
 //!    goes at once) are removed and the servo runs again (≤ `MAX_SERVO_STEPS / 4`);
 //!    [`REMOVAL_ROUNDS`] such rounds (each servo opens a few contacts again, about 0.5 % of the

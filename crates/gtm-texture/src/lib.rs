@@ -108,14 +108,24 @@ pub fn cache_key(rock: &Rock, spec: &SpecimenSpec) -> u64 {
     fnv1a64(s.as_bytes())
 }
 
+/// What of the rock's packing parameters [`pack`] reads: all but the installation gap (used
+/// when the bonds are installed, after the packing).
+pub fn packing_inputs(rock: &Rock) -> rock::Packing {
+    rock::Packing {
+        installation_gap_ratio: 0.0,
+        ..rock.packing
+    }
+}
+
 /// Cache key of the packing alone (what [`pack`] reads: the packing, the minerals' mean
 /// friction, the vessel and the seed): FNV-1a over the RON serialisation of
-/// `(ALGORITHM_VERSION, rock.packing, packing_friction(rock), vessel, seed)`. Micro-parameters
-/// other than the friction do not enter: rocks that differ only in them share a packing.
+/// `(ALGORITHM_VERSION, packing_inputs(rock), packing_friction(rock), vessel, seed)`.
+/// Micro-parameters other than the friction, and the installation gap, do not enter: rocks that
+/// differ only in them share a packing.
 pub fn pack_cache_key(rock: &Rock, vessel: &Vessel, seed: u64) -> u64 {
     let s = ron::to_string(&(
         ALGORITHM_VERSION,
-        &rock.packing,
+        &packing_inputs(rock),
         genesis::packing_friction(rock),
         vessel,
         seed,
@@ -231,11 +241,12 @@ pub fn apply_texture(
     let vtot: Real = vol.iter().sum();
     let target: Vec<Real> = rock.minerals.iter().map(|m| m.volume_fraction).collect();
     let mut weights = target.clone();
-    let mut best: Option<(Real, Vec<texture::Seed>, Vec<u32>, usize, Real)> = None;
+    // (largest fraction deviation, seed placement, grain of each particle, growth rounds)
+    let mut best: Option<(Real, texture::SeedPlacement, Vec<u32>, usize)> = None;
     for it in 0..8 {
         progress("texture", it as f64 / 8.0);
         let placement = place_seeds(rock, &packed.vessel, &shapes, &weights, spec.seed)?;
-        let seeds = placement.seeds;
+        let seeds = &placement.seeds;
         if seeds.is_empty() {
             return Err(GtmError::invalid(
                 "minerals",
@@ -243,8 +254,8 @@ pub fn apply_texture(
                 "no grain seed could be placed",
             ));
         }
-        let mut grain = mask(&seeds, &p0.pos);
-        let rounds = grow(&mut grain, &pairs, &seeds, &p0.pos);
+        let mut grain = mask(seeds, &p0.pos);
+        let rounds = grow(&mut grain, &pairs, seeds, &p0.pos);
         let mut frac = vec![0.0; s];
         for i in 0..n {
             frac[seeds[grain[i] as usize].mineral as usize] += vol[i] / vtot;
@@ -253,7 +264,7 @@ pub fn apply_texture(
             .map(|m| (frac[m] - target[m]).abs())
             .fold(0.0, Real::max);
         if best.as_ref().is_none_or(|b| dev < b.0) {
-            best = Some((dev, seeds, grain, rounds, placement.scale));
+            best = Some((dev, placement, grain, rounds));
         }
         if dev < 0.005 {
             break;
@@ -264,8 +275,16 @@ pub fn apply_texture(
         let ws: Real = weights.iter().sum();
         weights.iter_mut().for_each(|w| *w /= ws);
     }
-    let (_, seeds, grain, rounds, scale) = best.expect("at least one try");
-    finish_texture(rock, packed, seeds, &grain, (rounds, scale), t0, progress)
+    let (_, placement, grain, rounds) = best.expect("at least one try");
+    finish_texture(
+        rock,
+        packed,
+        placement.seeds,
+        &grain,
+        (rounds, placement.scale),
+        t0,
+        progress,
+    )
 }
 
 /// The single-mineral model of stage-1 calibration (grain-texture.md): the packing `packed`

@@ -8,13 +8,23 @@
 //! [`Simulation::checkpoint`] of the bonded specimen, its statistics, contact classes and grain
 //! seeds. A file that cannot be read, or is of another format or other inputs, is ignored and
 //! regenerated. Written atomically.
+//!
+//! The packing is cached on its own too, `packing-<pack key as 16 hex digits>.bin`
+//! ([`gtm_texture::pack_cache_key`]: the packing parameters, the packing friction, the vessel
+//! and the seed; magic [`PACKING_MAGIC`]): specimens that differ only in their texture (grain
+//! shape, micro-parameters other than the friction, attenuation, installation gap) share it, so
+//! an aspect-ratio or dip sweep packs once. A specimen made from a cached packing is bit for
+//! bit the one [`gtm_texture::generate`] makes (`generate` is `pack` then `apply_texture`).
 
 use std::path::{Path, PathBuf};
 
 use gtm_core::{GtmError, Result};
 use gtm_sim::Simulation;
 use gtm_texture::texture::Seed;
-use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
+use gtm_texture::{
+    cache_key, pack_cache_key, ContactClass, PackedSpecimen, Rock, Specimen, SpecimenSpec,
+    SpecimenStats,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::write_atomic;
@@ -28,6 +38,57 @@ const MAX_CLASS_TAG: u32 = 1 << 16;
 
 /// Magic of a cache file.
 pub const CACHE_MAGIC: &[u8; 8] = b"GTMSPC02";
+
+/// Magic of a packing cache file.
+pub const PACKING_MAGIC: &[u8; 8] = b"GTMPCK01";
+
+#[derive(Serialize, Deserialize)]
+struct CachedPacking {
+    format: u32,
+    key: u64,
+    inputs_ron: String,
+    packing: PackedSpecimen,
+}
+
+fn packing_inputs_ron(rock: &Rock, spec: &SpecimenSpec) -> String {
+    ron::to_string(&(
+        &gtm_texture::packing_inputs(rock),
+        gtm_texture::genesis::packing_friction(rock),
+        &spec.vessel,
+        spec.seed,
+    ))
+    .unwrap_or_default()
+}
+
+/// The packing cache file: `<cache_dir>/packing-<pack_cache_key:016x>.bin`.
+pub fn packing_file(cache_dir: &Path, rock: &Rock, spec: &SpecimenSpec) -> PathBuf {
+    cache_dir.join(format!(
+        "packing-{:016x}.bin",
+        pack_cache_key(rock, &spec.vessel, spec.seed)
+    ))
+}
+
+/// The packing of `rock` and `spec` from `path` if it holds exactly these packing inputs.
+fn load_packing(path: &Path, rock: &Rock, spec: &SpecimenSpec) -> Option<PackedSpecimen> {
+    let bytes = std::fs::read(path).ok()?;
+    let c: CachedPacking = gtm_sim::envelope::decode(PACKING_MAGIC, &bytes, "cache").ok()?;
+    (c.format == CACHE_FORMAT
+        && c.key == pack_cache_key(rock, &spec.vessel, spec.seed)
+        && c.inputs_ron == packing_inputs_ron(rock, spec)
+        && c.packing.particles.validate().is_ok())
+    .then_some(c.packing)
+}
+
+fn store_packing(path: &Path, rock: &Rock, spec: &SpecimenSpec, p: &PackedSpecimen) -> Result<()> {
+    let c = CachedPacking {
+        format: CACHE_FORMAT,
+        key: pack_cache_key(rock, &spec.vessel, spec.seed),
+        inputs_ron: packing_inputs_ron(rock, spec),
+        packing: p.clone(),
+    };
+    let bytes = gtm_sim::envelope::encode(PACKING_MAGIC, &c, &path.display().to_string())?;
+    write_atomic(path, &bytes)
+}
 
 /// Where a specimen came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -170,7 +231,22 @@ pub fn specimen_cached(
     if let Some(s) = load_cached(&path, rock, spec) {
         return Ok((s, CacheOutcome::Hit(path)));
     }
-    let s = gtm_texture::generate(rock, spec, progress)?;
+    let ppath = packing_file(dir, rock, spec);
+    let packed = match load_packing(&ppath, rock, spec) {
+        Some(p) => p,
+        None => {
+            let p = gtm_texture::pack(rock, &spec.vessel, spec.seed, progress)?;
+            store_packing(&ppath, rock, spec, &p).map_err(|e| match e {
+                GtmError::Io { path, message } => GtmError::Io {
+                    path,
+                    message: format!("{message} (the specimen cache; choose another with --cache)"),
+                },
+                e => e,
+            })?;
+            p
+        }
+    };
+    let s = gtm_texture::apply_texture(rock, &packed, spec, progress)?;
     store_cached(&path, rock, spec, &s).map_err(|e| match e {
         GtmError::Io { path, message } => GtmError::Io {
             path,
