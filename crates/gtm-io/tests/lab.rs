@@ -389,18 +389,53 @@ fn specimen_job_writes_its_files_and_refuses_a_foreign_directory() {
         "specimen.vtu",
         "contacts.vtu",
         "cross_section.png",
+        "grain_sizes.png",
         "run.ron",
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
     let v = read_json(&out.join("specimen_stats.json"));
     assert_eq!(v["particles"], run.stats.particles);
+    assert_eq!(
+        v["grains"].as_array().map(|g| g.len()),
+        Some(run.stats.grains.len())
+    );
+    assert!(v["minerals"][0]["grain_diameter_mean_m"].as_f64().unwrap() > 0.0);
     assert_eq!(v["flat_joints"], run.bonds.1);
     let vtu = std::fs::read_to_string(out.join("contacts.vtu")).unwrap();
     assert!(vtu.contains(&format!("NumberOfPoints=\"{}\"", run.bonds.0 + run.bonds.1)));
     // A second run loads the cached specimen and replaces the directory.
     let again = run_specimen_job(&job, &mut |_| {}).unwrap();
     assert!(matches!(again.specimen, CacheOutcome::Hit(_)));
+    // Another grain shape reuses the cached packing, and gives bit for bit the specimen that
+    // generating it from scratch gives.
+    let packings = || {
+        std::fs::read_dir(root.join("cache"))
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .file_name()
+                    .to_string_lossy()
+                    .starts_with("packing-")
+            })
+            .count()
+    };
+    assert_eq!(packings(), 1);
+    let mut job2 = job.clone();
+    job2.spec.aspect_ratio = Some(2.0);
+    job2.out_dir = root.join("ar2");
+    let (from_cache, outcome) = job2.specimen(&mut |_| {}).unwrap();
+    assert!(matches!(outcome, CacheOutcome::Stored(_)));
+    assert_eq!(packings(), 1);
+    let fresh = gtm_texture::generate(&job2.rock, &job2.spec, &mut |_, _| {}).unwrap();
+    assert_eq!(from_cache.sim.particles.pos, fresh.sim.particles.pos);
+    assert_eq!(from_cache.sim.particles.grain, fresh.sim.particles.grain);
+    assert_eq!(
+        from_cache.sim.flat_joints().pairs,
+        fresh.sim.flat_joints().pairs
+    );
+    assert_eq!(from_cache.stats.grains, fresh.stats.grains);
     // A non-empty directory that is not a run directory is refused, naming --out.
     let foreign = root.join("foreign");
     std::fs::create_dir_all(&foreign).unwrap();
