@@ -338,6 +338,46 @@ mod tests {
         assert!(measured_porosity(&[Vec3::ZERO], &[2.0], Vec3::ZERO, 1.0).abs() < 1e-12);
     }
 
+    /// The resolution limit of [`cluster_shape`]: a spherical grain of `N` particles at random
+    /// positions measures an aspect ratio above 1 from sampling alone. Mean over 400 clusters of
+    /// centres uniform in a unit sphere, particle radius `r` (the grain-to-particle size of the
+    /// Lac du Bonnet minerals with R_min 0.35 mm): about 1.41 for 12 particles (quartz grains),
+    /// 1.23 for 35 (alkali feldspar), 1.18 for 60 (plagioclase), 1.11 for 160. docs/texture.md
+    /// compares the specimens' measured values with these.
+    #[test]
+    fn a_round_grain_of_few_particles_measures_elongated() {
+        use rand::RngExt;
+        let mut rng = gtm_core::rng::rng_stream(5, 0);
+        let mut mean_ar = |n: usize, r: Real| {
+            let mut sum = 0.0;
+            for _ in 0..400 {
+                let mut pos = Vec::with_capacity(n);
+                while pos.len() < n {
+                    let p = Vec3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                    );
+                    if p.length_squared() <= 1.0 {
+                        pos.push(p);
+                    }
+                }
+                sum += cluster_shape(&pos, &vec![r; n]).0;
+            }
+            sum / 400.0
+        };
+        let (a12, a35, a60, a160) = (
+            mean_ar(12, 0.38),
+            mean_ar(35, 0.26),
+            mean_ar(60, 0.23),
+            mean_ar(160, 0.15),
+        );
+        assert!((a12 - 1.41).abs() < 0.05, "{a12}");
+        assert!((a35 - 1.23).abs() < 0.03, "{a35}");
+        assert!((a60 - 1.18).abs() < 0.03, "{a60}");
+        assert!((a160 - 1.11).abs() < 0.02, "{a160}");
+    }
+
     #[test]
     fn cluster_of_a_spheroid_has_its_aspect_ratio() {
         // Lattice points inside a spheroid a = 4, b = 2 along (cos 30, 0, -sin 30); point "radius" 0.
