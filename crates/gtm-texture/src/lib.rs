@@ -255,7 +255,12 @@ pub fn apply_texture(
             ));
         }
         let mut grain = mask(seeds, &p0.pos);
-        let rounds = grow(&mut grain, &pairs, seeds, &p0.pos);
+        let rounds = match rock.growth {
+            rock::GrowthRule::Majority => grow(&mut grain, &pairs, seeds, &p0.pos),
+            rock::GrowthRule::ContactOrder => {
+                texture::grow_in_contact_order(&mut grain, &pairs, seeds, &p0.pos)
+            }
+        };
         let mut frac = vec![0.0; s];
         for i in 0..n {
             frac[seeds[grain[i] as usize].mineral as usize] += vol[i] / vtot;

@@ -130,6 +130,25 @@ pub struct Attenuation {
     pub alpha_phi: Real,
 }
 
+/// How gap balls join grains (grain-texture.md step 4; Zhao et al. 2021: "once a particle
+/// belonging to a grain cluster contacts a gap ball ... the gap ball will be assigned the same
+/// group name ... This growth step is executed several times"). The paper does not say in which
+/// order a gap ball touching two grains is decided; the two readings are:
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum GrowthRule {
+    /// Synchronous rounds: every gap ball touching grains joins the grain with the most contacts
+    /// to it (ties: lowest grain id), all decided on the assignment at the start of the round
+    /// ([`crate::texture::grow`]). Grains grow layer by layer, compact.
+    #[default]
+    Majority,
+    /// Sweeps over the contact list in its order (pairs sorted by particle index, particles in
+    /// Morton order), each gap ball taking the grain of the first grain particle it is found in
+    /// contact with, at once, so a gap ball assigned in a sweep passes its grain on in the same
+    /// sweep; sweeps repeat until no gap ball changes (PFC's loop over contacts, as a FISH
+    /// implementation of the paper's sentence would do it). Boundaries follow the contact order.
+    ContactOrder,
+}
+
 /// The rock file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Rock")]
@@ -144,6 +163,9 @@ pub struct RockFile {
     pub packing: PackingFile,
     /// Attenuation coefficients of grain boundaries.
     pub attenuation: Attenuation,
+    /// How gap balls join grains (default `Majority`).
+    #[serde(default)]
+    pub growth: GrowthRule,
 }
 
 /// Grain shape in SI (radians).
@@ -276,6 +298,9 @@ pub struct Rock {
     pub packing: Packing,
     /// Attenuation coefficients.
     pub attenuation: Attenuation,
+    /// How gap balls join grains.
+    #[serde(default)]
+    pub growth: GrowthRule,
 }
 
 impl Rock {
@@ -336,6 +361,7 @@ impl Rock {
                 installation_gap_ratio: f.packing.installation_gap_ratio,
             },
             attenuation: f.attenuation,
+            growth: f.growth,
         }
     }
 
@@ -531,6 +557,7 @@ impl Rock {
                 installation_gap_ratio: self.packing.installation_gap_ratio,
             },
             attenuation: self.attenuation,
+            growth: self.growth,
         }
     }
 

@@ -259,6 +259,38 @@ pub fn grow(grain: &mut [u32], pairs: &[[u32; 2]], seeds: &[Seed], pos: &[Vec3])
     rounds
 }
 
+/// Step 4, [`crate::rock::GrowthRule::ContactOrder`]: sweeps over `pairs` in their order; a
+/// pair of a grain particle and a gap ball gives the gap ball that grain at once. Sweeps repeat
+/// until none changes; gap balls with no path to a grain then join the nearest seed as in
+/// [`grow`]. Returns the number of sweeps that changed something.
+pub fn grow_in_contact_order(
+    grain: &mut [u32],
+    pairs: &[[u32; 2]],
+    seeds: &[Seed],
+    pos: &[Vec3],
+) -> usize {
+    let mut sweeps = 0;
+    loop {
+        let mut changed = false;
+        for &[i, j] in pairs {
+            let (i, j) = (i as usize, j as usize);
+            if grain[i] != NO_GRAIN && grain[j] == NO_GRAIN {
+                grain[j] = grain[i];
+                changed = true;
+            } else if grain[j] != NO_GRAIN && grain[i] == NO_GRAIN {
+                grain[i] = grain[j];
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+        sweeps += 1;
+    }
+    // Isolated gap balls: the nearest seed, as in `grow` (no pair left to change anything).
+    sweeps + grow(grain, &[], seeds, pos)
+}
+
 /// What a contact class is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ClassKind {
@@ -500,6 +532,30 @@ mod tests {
         assert_eq!(g[3], 1, "two contacts to grain 1");
         assert_eq!(g[5], 1, "isolated -> nearest seed");
         assert_eq!(rounds, 1);
+    }
+
+    #[test]
+    fn contact_order_growth_passes_a_grain_on_within_a_sweep() {
+        // Chain 0(g0) - 1 - 2 - 3(g1): in pair order (0,1), (1,2), (2,3) grain 0 reaches 1 and
+        // then 2 in the first sweep; the majority rule splits the chain instead.
+        let mk = |c: Vec3| Seed {
+            centre: c,
+            radius: 1.0,
+            mineral: 0,
+            axis: Vec3::X,
+            a: 1.0,
+            b: 1.0,
+        };
+        let seeds = [mk(Vec3::ZERO), mk(Vec3::new(3.0, 0.0, 0.0))];
+        let pos: Vec<Vec3> = (0..4).map(|k| Vec3::new(k as Real, 0.0, 0.0)).collect();
+        let pairs = [[0, 1], [1, 2], [2, 3]];
+        let mut g = vec![0, NO_GRAIN, NO_GRAIN, 1];
+        let sweeps = grow_in_contact_order(&mut g, &pairs, &seeds, &pos);
+        assert_eq!(g, vec![0, 0, 0, 1]);
+        assert_eq!(sweeps, 1);
+        let mut m = vec![0, NO_GRAIN, NO_GRAIN, 1];
+        grow(&mut m, &pairs, &seeds, &pos);
+        assert_eq!(m, vec![0, 0, 1, 1]);
     }
 
     #[test]
