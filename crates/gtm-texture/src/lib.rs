@@ -394,6 +394,7 @@ fn finish_texture(
             }
             match texture::bond_for(
                 &classes,
+                &rock.bonds,
                 s,
                 (p.grain[c.i], p.grain[c.j]),
                 (p.mineral[c.i], p.mineral[c.j]),

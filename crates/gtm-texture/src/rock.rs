@@ -149,6 +149,33 @@ pub enum GrowthRule {
     ContactOrder,
 }
 
+/// Bond geometry of the texture (Zhao et al. 2021: flat joints `N_r = 1`, `N_α = 3`, radius
+/// multiplier 1 inside grains; parallel bonds with radius multiplier 1 on grain boundaries).
+/// The same in the file and in SI (no units).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Bonds", default)]
+pub struct BondLayout {
+    /// Flat-joint radius multiplier λ: joint radius `λ min(R1, R2)` \[-\].
+    pub flat_joint_radius_multiplier: Real,
+    /// Flat-joint elements in the radial direction `N_r`.
+    pub flat_joint_nr: u32,
+    /// Flat-joint elements in the circumferential direction `N_α`.
+    pub flat_joint_nalpha: u32,
+    /// Parallel-bond radius multiplier λ̄: bond radius `λ̄ min(R1, R2)` \[-\].
+    pub parallel_bond_radius_multiplier: Real,
+}
+
+impl Default for BondLayout {
+    fn default() -> Self {
+        BondLayout {
+            flat_joint_radius_multiplier: 1.0,
+            flat_joint_nr: 1,
+            flat_joint_nalpha: 3,
+            parallel_bond_radius_multiplier: 1.0,
+        }
+    }
+}
+
 /// The rock file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Rock")]
@@ -166,6 +193,9 @@ pub struct RockFile {
     /// How gap balls join grains (default `Majority`).
     #[serde(default)]
     pub growth: GrowthRule,
+    /// Bond geometry (default: the paper's).
+    #[serde(default)]
+    pub bonds: BondLayout,
 }
 
 /// Grain shape in SI (radians).
@@ -301,6 +331,9 @@ pub struct Rock {
     /// How gap balls join grains.
     #[serde(default)]
     pub growth: GrowthRule,
+    /// Bond geometry.
+    #[serde(default)]
+    pub bonds: BondLayout,
 }
 
 impl Rock {
@@ -362,6 +395,7 @@ impl Rock {
             },
             attenuation: f.attenuation,
             growth: f.growth,
+            bonds: f.bonds,
         }
     }
 
@@ -444,6 +478,33 @@ impl Rock {
         require_positive("packing.effective_modulus_gpa", pk.effective_modulus / GPA)?;
         require_positive("packing.stiffness_ratio", pk.stiffness_ratio)?;
         require_positive("packing.isotropic_stress_mpa", pk.isotropic_stress / MPA)?;
+        let b = &self.bonds;
+        for (f, v) in [
+            (
+                "bonds.flat_joint_radius_multiplier",
+                b.flat_joint_radius_multiplier,
+            ),
+            (
+                "bonds.parallel_bond_radius_multiplier",
+                b.parallel_bond_radius_multiplier,
+            ),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 2.0) {
+                return Err(GtmError::invalid(
+                    f,
+                    v,
+                    "must be in (0, 2] (1 = the smaller radius)",
+                ));
+            }
+        }
+        for (f, v) in [
+            ("bonds.flat_joint_nr", b.flat_joint_nr),
+            ("bonds.flat_joint_nalpha", b.flat_joint_nalpha),
+        ] {
+            if !(1..=16).contains(&v) {
+                return Err(GtmError::invalid(f, v, "must be between 1 and 16"));
+            }
+        }
         if !(pk.installation_gap_ratio.is_finite()
             && (0.0..=0.5).contains(&pk.installation_gap_ratio))
         {
@@ -558,6 +619,7 @@ impl Rock {
             },
             attenuation: self.attenuation,
             growth: self.growth,
+            bonds: self.bonds,
         }
     }
 

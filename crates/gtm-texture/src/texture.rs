@@ -369,12 +369,14 @@ pub fn contact_classes(rock: &Rock) -> Vec<ContactClass> {
 }
 
 /// Step 5–6: the bond of one contact. Same grain → flat joint of the mineral (`E_b`, `k_b`, μ_c,
-/// `σ_t,b`, `C_b`, `φ_b`; `N_r = 1`, `N_α = 3`, radius multiplier 1, bonded); different grains →
-/// linear parallel bond with moment contribution 0, radius multiplier 1, the boundary class's
+/// `σ_t,b`, `C_b`, `φ_b`; `N_r`, `N_α` and radius multiplier of `layout`, by default the paper's
+/// 1, 3 and 1; bonded); different grains → linear parallel bond with moment contribution 0,
+/// radius multiplier of `layout` (default 1), the boundary class's
 /// mixed properties, and a linear part at the mixed `E_c`, `k_c`, μ. Returns the bond and its tag.
 #[allow(clippy::too_many_arguments)]
 pub fn bond_for(
     classes: &[ContactClass],
+    layout: &crate::rock::BondLayout,
     s: usize,
     (gi, gj): (u32, u32),
     (mi, mj): (u32, u32),
@@ -389,11 +391,11 @@ pub fn bond_for(
             p.bond_kratio,
             ri,
             rj,
-            1.0,
+            layout.flat_joint_radius_multiplier,
             p.friction,
             BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
-            1,
-            3,
+            layout.flat_joint_nr as u16,
+            layout.flat_joint_nalpha as u16,
             Microstructure::Bonded,
         )?;
         Ok((gtm_sim::BondChoice::FlatJoint(fj), c.tag))
@@ -415,7 +417,7 @@ pub fn bond_for(
             p.bond_kratio,
             ri,
             rj,
-            1.0,
+            layout.parallel_bond_radius_multiplier,
             0.0,
             BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
         )?;

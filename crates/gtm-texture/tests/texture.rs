@@ -407,3 +407,42 @@ fn paper_specimen() {
         last_inter = s.inter_grain_percent;
     }
 }
+
+/// The bond layout of the rock file reaches every bond: flat-joint radius multiplier and
+/// elements, parallel-bond radius multiplier; bad values name the field.
+#[test]
+fn bond_layout_sets_radius_multipliers_and_elements() {
+    let mut r = rock();
+    r.bonds.flat_joint_radius_multiplier = 1.4;
+    r.bonds.flat_joint_nr = 2;
+    r.bonds.flat_joint_nalpha = 4;
+    r.bonds.parallel_bond_radius_multiplier = 0.8;
+    let sp = apply_texture(
+        &r,
+        packed(),
+        &SpecimenSpec::new(vessel(), 7),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let p = &sp.sim.particles;
+    let fj = sp.sim.flat_joints();
+    assert!(!fj.pairs.is_empty());
+    for (pr, par) in fj.pairs.iter().zip(&fj.params) {
+        let rmin = p.radius[pr[0] as usize].min(p.radius[pr[1] as usize]);
+        assert!((par.radius() - 1.4 * rmin).abs() <= 1e-12 * rmin);
+        assert_eq!(par.element_count(), 8);
+    }
+    let pb = sp.sim.parallel_bonds();
+    for (pr, par) in pb.pairs.iter().zip(&pb.params) {
+        let rmin = p.radius[pr[0] as usize].min(p.radius[pr[1] as usize]);
+        assert!((par.radius - 0.8 * rmin).abs() <= 1e-12 * rmin);
+    }
+    let mut bad = rock();
+    bad.bonds.flat_joint_radius_multiplier = 0.0;
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("bonds.flat_joint_radius_multiplier"), "{e}");
+    bad.bonds.flat_joint_radius_multiplier = 1.0;
+    bad.bonds.flat_joint_nalpha = 0;
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("bonds.flat_joint_nalpha"), "{e}");
+}
