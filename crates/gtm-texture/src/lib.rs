@@ -199,7 +199,8 @@ fn touching_pairs(p: &ParticleStore) -> Vec<[u32; 2]> {
 /// Texture a packed specimen (grain-texture.md steps 1, 3–7). The geometry is `packed.vessel`;
 /// of `spec` only the grain-shape overrides and the seed are used:
 ///
-/// 1. seeds ([`texture::place_seeds`]) → masks ([`texture::mask`]) → growth ([`texture::grow`]);
+/// 1. seeds ([`texture::place_seeds`]) → masks ([`texture::mask`]) → growth (the rock's
+///    [`rock::GrowthRule`]: [`texture::grow_by_normalised_distance`] by default);
 ///    the achieved fractions (by particle volume) are measured and, while some mineral is more
 ///    than 0.5 percentage points off, the per-mineral seed-volume weights are corrected by
 ///    `w_m ← w_m · target_m / achieved_m` (renormalised) and the seeds are redrawn with the same
@@ -259,6 +260,9 @@ pub fn apply_texture(
             rock::GrowthRule::Majority => grow(&mut grain, &pairs, seeds, &p0.pos),
             rock::GrowthRule::ContactOrder => {
                 texture::grow_in_contact_order(&mut grain, &pairs, seeds, &p0.pos)
+            }
+            rock::GrowthRule::NormalisedDistance => {
+                texture::grow_by_normalised_distance(&mut grain, &pairs, seeds, &p0.pos)
             }
         };
         let mut frac = vec![0.0; s];

@@ -139,7 +139,6 @@ pub enum GrowthRule {
     /// Synchronous rounds: every gap ball touching grains joins the grain with the most contacts
     /// to it (ties: lowest grain id), all decided on the assignment at the start of the round
     /// ([`crate::texture::grow`]). Grains grow layer by layer, compact.
-    #[default]
     Majority,
     /// Sweeps over the contact list in its order (pairs sorted by particle index, particles in
     /// Morton order), each gap ball taking the grain of the first grain particle it is found in
@@ -147,6 +146,13 @@ pub enum GrowthRule {
     /// sweep; sweeps repeat until no gap ball changes (PFC's loop over contacts, as a FISH
     /// implementation of the paper's sentence would do it). Boundaries follow the contact order.
     ContactOrder,
+    /// Synchronous rounds like `Majority`, but a gap ball touching grains joins the one whose
+    /// seed spheroid is nearest in normalised distance ([`crate::texture::Seed::normalised_distance`];
+    /// ties: lowest grain id), so grains grow outwards along their own spheroid's shape. The
+    /// default: on the 25 × 50 mm specimen its grains measure closest to the requested shape
+    /// (docs/texture.md).
+    #[default]
+    NormalisedDistance,
 }
 
 /// Bond geometry of the texture (Zhao et al. 2021: flat joints `N_r = 1`, `N_α = 3`, radius
@@ -190,7 +196,7 @@ pub struct RockFile {
     pub packing: PackingFile,
     /// Attenuation coefficients of grain boundaries.
     pub attenuation: Attenuation,
-    /// How gap balls join grains (default `Majority`).
+    /// How gap balls join grains (default `NormalisedDistance`).
     #[serde(default)]
     pub growth: GrowthRule,
     /// Bond geometry (default: the paper's).

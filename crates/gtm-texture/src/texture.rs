@@ -192,6 +192,28 @@ pub fn mask(seeds: &[Seed], pos: &[Vec3]) -> Vec<u32> {
 /// with no path to any grain (isolated clusters) join the grain whose seed spheroid is nearest in
 /// normalised distance (ties: lowest id). Returns the number of growth rounds.
 pub fn grow(grain: &mut [u32], pairs: &[[u32; 2]], seeds: &[Seed], pos: &[Vec3]) -> usize {
+    grow_rounds(grain, pairs, seeds, pos, false)
+}
+
+/// Step 4, [`crate::rock::GrowthRule::NormalisedDistance`]: rounds as in [`grow`], but a gap ball
+/// joins the touching grain whose seed spheroid is nearest in normalised distance
+/// `d = (qx/a)² + (q⊥/b)²` (ties: lowest grain id). Returns the number of growth rounds.
+pub fn grow_by_normalised_distance(
+    grain: &mut [u32],
+    pairs: &[[u32; 2]],
+    seeds: &[Seed],
+    pos: &[Vec3],
+) -> usize {
+    grow_rounds(grain, pairs, seeds, pos, true)
+}
+
+fn grow_rounds(
+    grain: &mut [u32],
+    pairs: &[[u32; 2]],
+    seeds: &[Seed],
+    pos: &[Vec3],
+    by_distance: bool,
+) -> usize {
     let n = grain.len();
     let mut offs = vec![0u32; n + 1];
     for p in pairs {
@@ -228,12 +250,21 @@ pub fn grow(grain: &mut [u32], pairs: &[[u32; 2]], seeds: &[Seed], pos: &[Vec3])
                     None => counts.push((g, 1)),
                 }
             }
-            if let Some(best) = counts
-                .iter()
-                .copied()
-                .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
-            {
-                changes.push((i, best.0));
+            let best = if by_distance {
+                counts
+                    .iter()
+                    .map(|&(g, _)| (seeds[g as usize].normalised_distance(pos[i]), g))
+                    .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                    .map(|x| x.1)
+            } else {
+                counts
+                    .iter()
+                    .copied()
+                    .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+                    .map(|x| x.0)
+            };
+            if let Some(g) = best {
+                changes.push((i, g));
             }
         }
         if changes.is_empty() {
@@ -558,6 +589,35 @@ mod tests {
         let mut m = vec![0, NO_GRAIN, NO_GRAIN, 1];
         grow(&mut m, &pairs, &seeds, &pos);
         assert_eq!(m, vec![0, 0, 1, 1]);
+    }
+
+    #[test]
+    fn normalised_distance_growth_follows_the_spheroids() {
+        // Gap ball 2 touches grain 0 (twice) and grain 1 (once); it lies nearer seed 1 in
+        // normalised distance: the majority rule gives grain 0, the distance rule grain 1.
+        let mk = |c: Vec3, a: Real| Seed {
+            centre: c,
+            radius: 1.0,
+            mineral: 0,
+            axis: Vec3::X,
+            a,
+            b: 1.0,
+        };
+        let seeds = [mk(Vec3::ZERO, 1.0), mk(Vec3::new(4.0, 0.0, 0.0), 4.0)];
+        let pos = vec![
+            Vec3::ZERO,
+            Vec3::new(4.0, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.5, 0.0, 0.0),
+        ];
+        let pairs = [[0, 2], [1, 2], [2, 3]];
+        let mut m = vec![0, 1, NO_GRAIN, 0];
+        grow(&mut m, &pairs, &seeds, &pos);
+        assert_eq!(m[2], 0);
+        let mut d = vec![0, 1, NO_GRAIN, 0];
+        let rounds = grow_by_normalised_distance(&mut d, &pairs, &seeds, &pos);
+        assert_eq!(d[2], 1);
+        assert_eq!(rounds, 1);
     }
 
     #[test]
