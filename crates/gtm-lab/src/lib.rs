@@ -27,6 +27,8 @@
 //!   ([`fit_hoek_brown`]), the linear σci law ([`fit_linear_threshold`], Eq. 11/13) and
 //!   [`tensile_strength_from_hb`].
 //! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
+//! - [`area`]: the stress area of the uniaxial and tension tests ([`StressArea`]: automatic,
+//!   nominal or fixed).
 //! - [`tension`]: the direct tension protocol with end grips ([`run_direct_tension`]).
 //! - [`brazilian`]: the Brazilian disc test ([`run_brazilian`], `σ_t = 2F/(πDt)`).
 //! - [`triaxial`]: the triaxial protocol with a servo-controlled cylindrical wall or a flexible
@@ -42,6 +44,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod area;
 pub mod brazilian;
 pub mod cracks;
 pub mod curve;
@@ -65,6 +68,7 @@ pub use analysis::{
     DEFAULT_CVS_TOLERANCE, DEFAULT_QUASI_STATIC_LIMIT, DEFAULT_SECANT_TOLERANCE,
     DEFAULT_STOP_FRACTION,
 };
+pub use area::{AreaRule, StressArea, StressAreaUsed};
 pub use brazilian::{run_brazilian, BrazilianResult, BrazilianRun, BrazilianSettings, DiscAxis};
 pub use cracks::{
     counts_until, crack_count_at_steps, CrackCategory, CrackClock, CrackCounts, ModeCounts,

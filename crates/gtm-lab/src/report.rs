@@ -350,6 +350,14 @@ pub struct TestReport {
     pub peak_force_kn: Option<f64>,
     /// Disc diameter and thickness of the Brazilian test \[mm\].
     pub disc_size_mm: Option<(f64, f64)>,
+    /// Area the platen (grip) force is divided by, at the start of the loading \[mm²\]
+    /// (uniaxial, triaxial and direct tension tests).
+    #[serde(default)]
+    pub stress_area_mm2: Option<f64>,
+    /// How that area was chosen (`auto: ...`, `nominal: ...`, `fixed: ...`, or the confining
+    /// wall's radius in a triaxial test; [`crate::StressArea`]).
+    #[serde(default)]
+    pub stress_area: Option<String>,
     /// Crack counts over the whole test.
     pub cracks: CrackReport,
     /// Particles.
@@ -452,6 +460,8 @@ fn base(
         tensile_strength_mpa: None,
         peak_force_kn: None,
         disc_size_mm: None,
+        stress_area_mm2: None,
+        stress_area: None,
         cracks: CrackReport::from_records(ctx.cracks, ctx.class_names),
         particles: ctx.particles,
         contacts: ctx.contacts,
@@ -582,6 +592,11 @@ fn gauge_moduli(r: &mut TestReport, gauge: &TestCurve, opt: &ReportOptions) {
 }
 
 impl TestReport {
+    fn set_stress_area(&mut self, a: &crate::StressAreaUsed) {
+        self.stress_area_mm2 = Some(a.initial_area_m2 * 1e6);
+        self.stress_area = Some(a.rule.clone());
+    }
+
     /// Report of a uniaxial test.
     pub fn from_uniaxial(r: &UniaxialResult, ctx: &ReportContext, opt: &ReportOptions) -> Self {
         let mut rep = base(
@@ -596,6 +611,7 @@ impl TestReport {
         );
         analyse_curve(&mut rep, &r.curve, opt);
         gauge_moduli(&mut rep, &r.gauge_curve, opt);
+        rep.set_stress_area(&r.stress_area);
         rep
     }
 
@@ -614,6 +630,7 @@ impl TestReport {
         );
         analyse_curve(&mut rep, &r.curve, opt);
         gauge_moduli(&mut rep, &r.gauge_curve, opt);
+        rep.set_stress_area(&r.stress_area);
         rep.hydrostatic_steps = Some(r.hydrostatic_steps);
         rep.hydrostatic_breaks = Some(r.hydrostatic_breaks);
         rep.confinement_max_error = Some(r.confinement_max_error);
@@ -643,6 +660,7 @@ impl TestReport {
         let ts = pa_to_mpa(r.tensile_strength_pa);
         rep.peak_stress_mpa = ts;
         rep.tensile_strength_mpa = Some(ts);
+        rep.set_stress_area(&r.stress_area);
         rep.axial_strain_at_peak = r
             .stress_pa
             .iter()
@@ -933,6 +951,10 @@ mod tests {
             stop: StopReason::PostPeak,
             initial_height_m: 0.02,
             initial_radius_m: 0.005,
+            stress_area: crate::StressAreaUsed {
+                initial_area_m2: 7.85e-5,
+                rule: "auto".into(),
+            },
         }
     }
 
@@ -1134,6 +1156,10 @@ mod tests {
             force_means: vec![(1e-4, 1.0); n],
             confinement_max_error: 0.03,
             confinement: crate::Confinement::Membrane,
+            stress_area: crate::StressAreaUsed {
+                initial_area_m2: 7.85e-5,
+                rule: "membrane".into(),
+            },
             hydrostatic_steps: 500,
             hydrostatic_breaks: 2,
             steps: n as u64,
@@ -1168,6 +1194,10 @@ mod tests {
             sample_step: (1..=n as u64).collect(),
             force_means: vec![(1e-4, 1.0); n],
             area_m2: 1e-4,
+            stress_area: crate::StressAreaUsed {
+                initial_area_m2: 1e-4,
+                rule: "fixed: 100.0000 mm^2".into(),
+            },
             free_length_m: 0.015,
             tensile_strength_pa: 9e6,
             quasi_static: quiet(n),

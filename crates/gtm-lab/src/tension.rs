@@ -5,13 +5,16 @@
 //!   then `grip_speed_m_s` each, pulling apart along z; their spin is held at zero.
 //! * Tensile stress (tension-positive) `σ_t = ½(−F_top,z + F_bottom,z) / A0`, with `F` the
 //!   resultant contact force the specimen exerts on each grip (the grip reaction) and `A0 = π R0²`
-//!   the initial cross-section (the section barely changes before a brittle tensile failure).
+//!   the initial cross-section, `R0 = max(ρ + r)` (the section barely changes before a brittle
+//!   tensile failure); or the nominal section, or a fixed area ([`StressArea`],
+//!   [`TensionRun::start_with_area`]).
 //! * Axial strain, extension-positive: `ε = (ΔL_grips)/L0`, `L0` the initial distance between the
 //!   inner faces of the grips.
 //! * Stops once at least one bond broke and the post-peak stress fell below `stop_fraction` of
 //!   the peak, or at `max_steps`. The peak is the tensile strength.
 
 use crate::analysis::QuasiStatic;
+use crate::area::{StressArea, StressAreaUsed};
 use crate::extent::{ramped_speed, CylinderExtent};
 use crate::samples::SampleLog;
 use crate::uniaxial::StopReason;
@@ -68,8 +71,10 @@ pub struct TensionResult {
     /// The simulation's step counter at each sample (a break logged at step `k` is counted in
     /// the samples with `sample_step > k`).
     pub sample_step: Vec<u64>,
-    /// Initial cross-section `π R0²` used for the stress \[m²\].
+    /// Cross-section used for the stress (`π R0²` by default) \[m²\].
     pub area_m2: Real,
+    /// The stress area: its rule and its value.
+    pub stress_area: StressAreaUsed,
     /// Initial free length between the grips \[m\].
     pub free_length_m: Real,
     /// Tensile strength: the peak stress \[Pa\].
@@ -108,6 +113,7 @@ pub struct TensionRun {
     top: Vec<usize>,
     l0: Real,
     area: Real,
+    area_used: StressAreaUsed,
     strain: Vec<Real>,
     stress: Vec<Real>,
     log: SampleLog,
@@ -150,6 +156,19 @@ impl TensionRun {
     /// # Errors
     /// Invalid settings (named), grips that leave no free length.
     pub fn start(sim: &mut Simulation, s: &TensionSettings) -> Result<Self> {
+        Self::start_with_area(sim, s, StressArea::Auto)
+    }
+
+    /// [`TensionRun::start`] with the stress area `stress_area` (constant during the test).
+    ///
+    /// # Errors
+    /// Those of [`TensionRun::start`]; an area that cannot be determined or is not positive
+    /// ([`StressArea::resolve`], naming `tension.stress_area`).
+    pub fn start_with_area(
+        sim: &mut Simulation,
+        s: &TensionSettings,
+        stress_area: StressArea,
+    ) -> Result<Self> {
         require_positive("tension.grip_thickness_m", s.grip_thickness_m)?;
         require_positive("tension.grip_speed_m_s", s.grip_speed_m_s)?;
         require_range("tension.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
@@ -181,7 +200,9 @@ impl TensionRun {
             .filter(|&i| p.pos[i].z > zmax - s.grip_thickness_m)
             .collect();
         let l0 = (zmax - s.grip_thickness_m) - (zmin + s.grip_thickness_m);
-        let area = std::f64::consts::PI * rho_max * rho_max;
+        let rule = stress_area.resolve(rho_max, "tension.stress_area")?;
+        let area = rule.area(std::f64::consts::PI * rho_max * rho_max);
+        let area_used = stress_area.used(&rule, rho_max, false);
         for &i in bottom.iter().chain(top.iter()) {
             sim.particles.motion[i] = Motion::Prescribed;
             sim.particles.vel[i] = Vec3::ZERO;
@@ -193,6 +214,7 @@ impl TensionRun {
             top,
             l0,
             area,
+            area_used,
             strain: Vec::new(),
             stress: Vec::new(),
             log: SampleLog::new(sim),
@@ -269,6 +291,7 @@ impl TensionRun {
             force_means: log.means,
             sample_step: log.sample_step,
             area_m2: self.area,
+            stress_area: self.area_used,
             free_length_m: self.l0,
             tensile_strength_pa: ts,
             quasi_static: qs,

@@ -137,6 +137,8 @@ pub struct TriaxialResult {
     pub sample_step: Vec<u64>,
     /// Largest relative deviation of the confinement from σ3 during the axial stage \[-\].
     pub confinement_max_error: Real,
+    /// The stress area of σ1: `π R²` of the confining wall's (membrane's) current radius `R`.
+    pub stress_area: crate::area::StressAreaUsed,
     /// How σ3 was applied.
     pub confinement: Confinement,
     /// Steps of the hydrostatic stage.
@@ -511,7 +513,21 @@ impl TriaxialRun {
         let gauge_curve =
             TestCurve::new(a.gauge_ea, a.gauge_el, a.s1.clone(), s3, log.cracks.clone())?;
         let curve = TestCurve::new(a.ea, a.el, a.s1, s3, log.cracks)?;
+        let stress_area = crate::area::StressAreaUsed {
+            initial_area_m2: std::f64::consts::PI * a.rw0 * a.rw0,
+            rule: format!(
+                "{}: pi R^2 of the current radius R of the {}, R = {:.4} mm at the start of the \
+                 axial stage",
+                s.confinement.name(),
+                match s.confinement {
+                    Confinement::Wall => "confining wall",
+                    Confinement::Membrane => "membrane (its specimen radius)",
+                },
+                a.rw0 * 1e3
+            ),
+        };
         Ok(TriaxialResult {
+            stress_area,
             curve,
             gauge_curve,
             confinement_pa: a.conf,

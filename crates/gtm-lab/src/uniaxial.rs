@@ -4,7 +4,8 @@
 //!   approach at equal and opposite speeds: a linear velocity ramp over `ramp_steps`, then the
 //!   constant `platen_speed_m_s` each.
 //! * Axial stress `σ_a = ½(|F_top,z| + |F_bottom,z|) / A`, over the **current** cross-section
-//!   `A = π (R0 (1 − ε_l))²` of a cylinder of initial radius `R0` (the box section for a box).
+//!   `A = π (R0 (1 − ε_l))²` of a cylinder of initial radius `R0 = max(ρ + r)` by default, or of
+//!   the nominal radius, or a fixed area ([`StressArea`], [`UniaxialRun::start_with_area`]).
 //! * Axial strain `ε_a = (H0 − H)/H0` from the platen gap `H`.
 //! * Lateral strain, contraction-positive: `ε_l = −⟨(ρ − ρ0)/ρ0⟩` over the **surface particles of
 //!   the mid-height band** (centres within `band_fraction · H0/2` of mid-height and within
@@ -19,6 +20,7 @@
 //!   are not taken for a peak — or at `max_steps`.
 
 use crate::analysis::QuasiStatic;
+use crate::area::{AreaRule, StressArea, StressAreaUsed};
 use crate::curve::TestCurve;
 use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::gauge::StrainGauges;
@@ -116,6 +118,8 @@ pub struct UniaxialResult {
     pub initial_height_m: Real,
     /// Initial radius of the cylinder \[m\].
     pub initial_radius_m: Real,
+    /// The stress area: its rule and its value at the start.
+    pub stress_area: StressAreaUsed,
 }
 
 /// Run a uniaxial compression test along z on the specimen in `sim` (a cylinder about the z axis
@@ -146,6 +150,8 @@ pub struct UniaxialRun {
     h0: Real,
     r0: Real,
     gauges: StrainGauges,
+    area: StressArea,
+    area_rule: AreaRule,
     ea: Vec<Real>,
     el: Vec<Real>,
     sa: Vec<Real>,
@@ -170,6 +176,7 @@ impl UniaxialRun {
         check::wall("uniaxial.top", self.top, sim)?;
         check::positive("uniaxial.h0", self.h0)?;
         check::positive("uniaxial.r0", self.r0)?;
+        self.area_rule.check("uniaxial.area_rule")?;
         self.gauges.check_resumable("uniaxial.gauges", sim)?;
         let n = self.log.check("uniaxial.log", sim)?;
         check::lengths(
@@ -186,11 +193,25 @@ impl UniaxialRun {
 }
 
 impl UniaxialRun {
-    /// Check the settings, place the platens and the gauges (see [`run_uniaxial`]).
+    /// Check the settings, place the platens and the gauges (see [`run_uniaxial`]); the stress
+    /// area is [`StressArea::Auto`].
     ///
     /// # Errors
     /// Invalid settings (named), a specimen of fewer than two particles, gauges with no particle.
     pub fn start(sim: &mut Simulation, s: &UniaxialSettings) -> Result<Self> {
+        Self::start_with_area(sim, s, StressArea::Auto)
+    }
+
+    /// [`UniaxialRun::start`] with the stress area `area`.
+    ///
+    /// # Errors
+    /// Those of [`UniaxialRun::start`]; an area that cannot be determined or is not positive
+    /// ([`StressArea::resolve`], naming `uniaxial.stress_area`).
+    pub fn start_with_area(
+        sim: &mut Simulation,
+        s: &UniaxialSettings,
+        area: StressArea,
+    ) -> Result<Self> {
         s.validate()?;
         let p = &sim.particles;
         if p.len() < 2 {
@@ -203,6 +224,7 @@ impl UniaxialRun {
         let ext = CylinderExtent::of(p);
         let (centre, z_min, z_max) = (ext.centre, ext.z_min, ext.z_max);
         let gauges = StrainGauges::new(p, &ext, s.band_fraction, "uniaxial.band_fraction")?;
+        let area_rule = area.resolve(ext.radius, "uniaxial.stress_area")?;
         let platen = frictionless_wall(s.platen_modulus_pa);
         let (bottom, top) = add_platens(sim, centre, z_min, z_max, WallMotion::Fixed, platen);
         sim.invalidate();
@@ -215,6 +237,8 @@ impl UniaxialRun {
             h0: z_max - z_min,
             r0: ext.radius,
             gauges,
+            area,
+            area_rule,
             ea: Vec::new(),
             el: Vec::new(),
             sa: Vec::new(),
@@ -272,7 +296,7 @@ impl UniaxialRun {
             let (gauge_axial, lateral) = self.gauges.read(&sim.particles);
             self.gauge_ea.push(gauge_axial);
             let radius = self.r0 * (1.0 - lateral);
-            let area = std::f64::consts::PI * radius * radius;
+            let area = self.area_rule.area(std::f64::consts::PI * radius * radius);
             let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
             let stress = f / area;
             self.ea.push(axial);
@@ -320,6 +344,7 @@ impl UniaxialRun {
             stop: self.stop.unwrap_or(StopReason::MaxSteps),
             initial_height_m: self.h0,
             initial_radius_m: self.r0,
+            stress_area: self.area.used(&self.area_rule, self.r0, true),
         })
     }
 }
