@@ -8,13 +8,13 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use gtm_io::lab::{
-    checkpoint_path, run_brazilian_job, run_envelope_job, run_specimen_job, run_tension_job,
-    run_triaxial_job, run_ucs_job, Checkpointing, EnvelopeRun, LabJob, LabProgress, SpecimenRun,
-    TestRun,
+    checkpoint_path, mineral_index, run_brazilian_job, run_envelope_job, run_specimen_job,
+    run_tension_job, run_triaxial_job, run_ucs_job, Checkpointing, EnvelopeRun, LabJob,
+    LabProgress, ParticleFile, SpecimenRun, TestRun,
 };
 use gtm_lab::{
-    BrazilianSettings, Confinement, EnvelopeFits, TensionSettings, TestReport, TriaxialSettings,
-    UniaxialSettings,
+    BrazilianSettings, Confinement, EnvelopeFits, StressArea, TensionSettings, TestReport,
+    TriaxialSettings, UniaxialSettings,
 };
 use gtm_texture::rock::LAC_DU_BONNET_RON;
 use gtm_texture::{Rock, SpecimenSpec, Vessel};
@@ -156,6 +156,52 @@ pub struct Common {
     /// Generate the specimen even if it is cached, and do not cache it
     #[arg(long)]
     pub no_cache: bool,
+    /// Test the particles of this CSV file (x,y,z,r in metres, from any DEM code) instead of a generated specimen: every touching contact becomes a flat joint of --mineral (docs/bonded-packings.md); --diameter-mm and --height-mm then give its nominal size
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["size", "aspect_ratio", "dip_deg", "dip_direction_deg", "seed", "no_cache"])]
+    pub particles: Option<PathBuf>,
+    /// With --particles: the mineral of the rock file the particles and their bonds are made of (name, abbreviation or 0-based index; not needed for a rock of one mineral)
+    #[arg(long, value_name = "MINERAL", requires = "particles")]
+    pub mineral: Option<String>,
+}
+
+/// The stress area of `gtm ucs` and `gtm tension` (`--stress-area`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StressAreaArg {
+    /// `auto`: π max(ρ + r)² of the particles (the default).
+    Auto,
+    /// `nominal`: the section of the nominal cylinder.
+    Nominal,
+    /// An area in mm².
+    Mm2(f64),
+}
+
+/// Parser of `--stress-area auto|nominal|<mm2>` (for clap).
+pub fn stress_area_arg(s: &str) -> std::result::Result<StressAreaArg, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "auto" => Ok(StressAreaArg::Auto),
+        "nominal" => Ok(StressAreaArg::Nominal),
+        t => match t.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(StressAreaArg::Mm2(v)),
+            _ => Err(format!(
+                "expected auto, nominal or an area in mm^2 > 0 (got {s})"
+            )),
+        },
+    }
+}
+
+impl StressAreaArg {
+    /// Put the stress area into a job: `nominal` takes the job's nominal radius
+    /// ([`LabJob::nominal_radius`]).
+    fn configure(self, job: &mut LabJob) -> Result<()> {
+        job.stress_area = match self {
+            StressAreaArg::Auto => StressArea::Auto,
+            StressAreaArg::Nominal => StressArea::Nominal {
+                radius_m: job.nominal_radius()?,
+            },
+            StressAreaArg::Mm2(a) => StressArea::Fixed { area_m2: a * 1e-6 },
+        };
+        Ok(())
+    }
 }
 
 /// Loading options of the test subcommands.
@@ -229,6 +275,19 @@ impl Common {
             .out
             .clone()
             .unwrap_or_else(|| Path::new("runs").join(command));
+        if let Some(path) = &self.particles {
+            let mineral = mineral_index(&rock, self.mineral.as_deref())?;
+            let mut job = LabJob::new(rock, source, spec, &out);
+            job.particles = Some(ParticleFile {
+                path: path.clone(),
+                mineral,
+                diameter_m: self.diameter_mm.map(|d| d * 1e-3),
+                height_m: self.height_mm.map(|h| h * 1e-3),
+            });
+            job.cache_dir = None;
+            job.threads = self.threads;
+            return Ok(job);
+        }
         if let Some(m) = rock
             .minerals
             .iter()
@@ -366,6 +425,17 @@ fn vessel_text(v: &Vessel) -> String {
 }
 
 fn header(job: &LabJob, what: &str) {
+    if let Some(pf) = &job.particles {
+        let m = &job.rock.minerals[pf.mineral];
+        println!(
+            "{what}: the particles of {} bonded as {} of {} ({})",
+            pf.path.display(),
+            m.name,
+            job.rock.name,
+            job.rock_source
+        );
+        return;
+    }
     println!(
         "{what}: {} ({}), {}, seed {}",
         job.rock.name,
@@ -382,6 +452,9 @@ fn print_report(r: &TestReport) {
         "specimen",
         format!("{} particles, {} bonded contacts", r.particles, r.contacts),
     );
+    if let (Some(a), Some(rule)) = (r.stress_area_mm2, &r.stress_area) {
+        row("stress area", format!("{a:.4} mm^2 ({rule})"));
+    }
     if r.confining_stress_mpa > 0.0 {
         row(
             "confining stress",
@@ -695,9 +768,10 @@ pub fn specimen(c: &Common, shape: Shape) -> Result<()> {
 }
 
 /// `gtm ucs`.
-pub fn ucs(c: &Common, l: &Loading) -> Result<()> {
+pub fn ucs(c: &Common, l: &Loading, area: StressAreaArg) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "ucs")?;
+    area.configure(&mut job)?;
     l.configure(&mut job);
     header(&job, "uniaxial compression");
     let s = uniaxial_settings(l);
@@ -707,9 +781,10 @@ pub fn ucs(c: &Common, l: &Loading) -> Result<()> {
 }
 
 /// `gtm tension`.
-pub fn tension(c: &Common, l: &Loading, grip_mm: Option<f64>) -> Result<()> {
+pub fn tension(c: &Common, l: &Loading, grip_mm: Option<f64>, area: StressAreaArg) -> Result<()> {
     set_threads(c.threads)?;
     let mut job = c.job(Shape::Cylinder, "tension")?;
+    area.configure(&mut job)?;
     l.configure(&mut job);
     header(&job, "direct tension");
     let mut s = TensionSettings::default();

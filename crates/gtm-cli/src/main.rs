@@ -51,6 +51,9 @@ enum Job {
     },
     /// Uniaxial compression test (UCS) on a cylinder; writes summary.json, history.csv, cracks.csv, VTU, PNG and run.ron into --out
     Ucs {
+        /// Area the platen force is divided by: auto (pi max(rho + r)^2 of the particles, following the lateral strain), nominal (the section of the nominal cylinder: the generated one, or --diameter-mm with --particles) or an area in mm^2
+        #[arg(long, value_name = "auto|nominal|MM2", default_value = "auto", value_parser = lab::stress_area_arg, allow_hyphen_values = true)]
+        stress_area: lab::StressAreaArg,
         #[command(flatten)]
         common: Common,
         #[command(flatten)]
@@ -74,6 +77,9 @@ enum Job {
         /// Thickness of each grip layer in mm (default 2.5)
         #[arg(long, value_name = "MM", value_parser = lab::positive_arg, allow_hyphen_values = true)]
         grip_mm: Option<f64>,
+        /// Area the grip force is divided by: auto (pi max(rho + r)^2 of the particles), nominal (the section of the nominal cylinder: the generated one, or --diameter-mm with --particles) or an area in mm^2
+        #[arg(long, value_name = "auto|nominal|MM2", default_value = "auto", value_parser = lab::stress_area_arg, allow_hyphen_values = true)]
+        stress_area: lab::StressAreaArg,
         #[command(flatten)]
         common: Common,
         #[command(flatten)]
@@ -166,6 +172,17 @@ fn run(cli: Cli) -> Result<()> {
                     .map(|f| format!(", solid fraction {f:.4}"))
                     .unwrap_or_default()
             );
+            if let Some(b) = &s.bonds {
+                println!(
+                    "bonds: {} parallel bonds and {} flat joints installed; broken: {} + {} parallel bonds, {} + {} flat-joint elements (tension + shear)",
+                    b.parallel_bonds,
+                    b.flat_joints,
+                    b.parallel_bond_breaks.0,
+                    b.parallel_bond_breaks.1,
+                    b.flat_joint_element_breaks.0,
+                    b.flat_joint_element_breaks.1
+                );
+            }
             for w in &s.walls {
                 match w.target_stress_pa {
                     Some(t) => {
@@ -188,7 +205,11 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Job::Specimen { shape, common } => lab::specimen(&common, shape),
-        Job::Ucs { common, loading } => lab::ucs(&common, &loading),
+        Job::Ucs {
+            stress_area,
+            common,
+            loading,
+        } => lab::ucs(&common, &loading, stress_area),
         Job::Triaxial {
             confining_mpa,
             confinement,
@@ -197,9 +218,10 @@ fn run(cli: Cli) -> Result<()> {
         } => lab::triaxial(&common, &loading, &confining_mpa, confinement),
         Job::Tension {
             grip_mm,
+            stress_area,
             common,
             loading,
-        } => lab::tension(&common, &loading, grip_mm),
+        } => lab::tension(&common, &loading, grip_mm, stress_area),
         Job::Brazilian { common, loading } => lab::brazilian(&common, &loading),
         Job::Envelope {
             confining_mpa,
@@ -222,6 +244,12 @@ fn run(cli: Cli) -> Result<()> {
                     .map(|f| format!(", solid fraction {f:.4}"))
                     .unwrap_or_default()
             );
+            if c.bonds != (0, 0) {
+                println!(
+                    "  bonds: {} parallel bonds, {} flat joints",
+                    c.bonds.0, c.bonds.1
+                );
+            }
             Ok(())
         }
     }

@@ -192,6 +192,35 @@ pub struct RunSummary {
     pub walls: Vec<WallSummary>,
     /// Final energy ledger (when tracked).
     pub energy: Option<EnergySummary>,
+    /// Bonds of a scene with a `bonds` section: installed, and broken by the end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bonds: Option<BondSummary>,
+}
+
+/// The bonds of a run (scenes with a `bonds` section).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BondSummary {
+    /// Parallel bonds installed.
+    pub parallel_bonds: usize,
+    /// Flat joints installed.
+    pub flat_joints: usize,
+    /// Parallel bonds broken in tension, in shear.
+    pub parallel_bond_breaks: (u64, u64),
+    /// Flat-joint elements broken in tension, in shear.
+    pub flat_joint_element_breaks: (u64, u64),
+}
+
+impl BondSummary {
+    /// The bonds of `sim`.
+    pub fn of(sim: &Simulation) -> Self {
+        let b = &sim.breaks;
+        BondSummary {
+            parallel_bonds: sim.parallel_bonds().len(),
+            flat_joints: sim.flat_joints().len(),
+            parallel_bond_breaks: (b.parallel_bond_tension, b.parallel_bond_shear),
+            flat_joint_element_breaks: (b.flat_joint_tension, b.flat_joint_shear),
+        }
+    }
 }
 
 /// What `gtm check` reports about a scene.
@@ -211,6 +240,8 @@ pub struct SceneCheck {
     pub dt_critical_s: Real,
     /// Solid fraction inside the box walls \[-\], if there is a box.
     pub solid_fraction: Option<Real>,
+    /// Parallel bonds and flat joints the scene's `bonds` installed.
+    pub bonds: (usize, usize),
 }
 
 /// Load a scene file and build its simulation without running it.
@@ -232,6 +263,7 @@ pub fn check_scene_file(path: &Path) -> Result<SceneCheck> {
         dt_s: sim.dt,
         dt_critical_s: sim.dt_critical,
         solid_fraction: box_volume(&sim).map(|v| sim.particles.solid_volume() / v),
+        bonds: (sim.parallel_bonds().len(), sim.flat_joints().len()),
     })
 }
 
@@ -455,6 +487,7 @@ fn summary_of(
                 contacts: w.contacts,
             })
             .collect(),
+        bonds: (!scene.bonds.is_empty()).then(|| BondSummary::of(sim)),
         energy: sim.settings.track_energy.then(|| EnergySummary {
             kinetic_j: e.kinetic,
             strain_j: e.strain,

@@ -60,6 +60,9 @@
 
 use std::path::{Path, PathBuf};
 
+use gtm_contact::{
+    BondStrength, FlatJointParams, LinearParams, Microstructure, ParallelBondParams,
+};
 use gtm_core::error::{require_finite, require_non_negative, require_positive};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
@@ -68,7 +71,7 @@ use gtm_geom::neighbour::BroadPhaseKind;
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::packing::random_box_packing;
-use gtm_sim::{SimSettings, Simulation, Wall, WallArea};
+use gtm_sim::{BondChoice, SimSettings, Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::io_err;
@@ -96,8 +99,280 @@ pub struct Scene {
     /// Further walls.
     #[serde(default)]
     pub walls: Vec<WallSpec>,
+    /// Bonds installed on the particle contacts before the first step ([`BondSpec`]); none by
+    /// default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bonds: Vec<BondSpec>,
     /// Run control: steps, stop rule, settings, output intervals.
     pub run: RunSpec,
+}
+
+/// One bond rule of a scene: which contacts it bonds (a material pair, or every pair), with
+/// which law and parameters, and up to which gap.
+///
+/// Every particle–particle contact whose two materials match the rule and whose gap
+/// `g = |x_j − x_i| − r_i − r_j` is at most the installation gap gets the bond; bonds start
+/// stress-free. A contact between materials `a` and `b` takes the rule with
+/// `materials: Pair(a, b)` (either order) if there is one, otherwise the rule with
+/// `materials: All`; a contact that matches no rule stays frictional. Stiffnesses follow the
+/// deformability method per contact, `k_n = E_b / (r_i + r_j)`, `k_s = k_n / κ_b`, and the bond
+/// radius is `λ min(r_i, r_j)`. The class tag of every bond (in the crack log) is the rule's
+/// index in `bonds`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondSpec {
+    /// Which contacts: `All` (default: every material pair without its own rule) or
+    /// `Pair(a, b)` (material indices, 0-based, either order).
+    #[serde(default)]
+    pub materials: MaterialPair,
+    /// The law: `FlatJoint(...)` or `ParallelBond(...)`.
+    pub law: BondLawSpec,
+    /// Bond effective modulus E_b \[Pa\] (`k_n = E_b / (r_i + r_j)`).
+    pub bond_modulus_pa: Real,
+    /// Bond normal-to-shear stiffness ratio κ_b = k_n / k_s \[-\].
+    pub bond_stiffness_ratio: Real,
+    /// Tensile strength σ_c \[Pa\].
+    pub tensile_strength_pa: Real,
+    /// Cohesion c \[Pa\].
+    pub cohesion_pa: Real,
+    /// Friction angle φ of the bond's shear strength `c + σ tan φ` \[deg\], in [0, 90).
+    pub friction_angle_deg: Real,
+    /// Contacts up to this gap are bonded (default `Absolute(gap_m: 0.0)`: touching or
+    /// overlapping contacts).
+    #[serde(default)]
+    pub installation_gap: InstallationGap,
+}
+
+/// The material pair a bond rule applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum MaterialPair {
+    /// Every pair without a rule of its own.
+    #[default]
+    All,
+    /// Contacts between a particle of material `a` and one of material `b` (indices, 0-based;
+    /// `Pair(a, a)` for contacts inside material `a`).
+    Pair(usize, usize),
+}
+
+/// The bond law of a rule, with its geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum BondLawSpec {
+    /// A flat joint (Potyondy 2012): a bonded interface of `radial_elements × circumferential_elements`
+    /// elements that break one by one; broken elements slide with `friction`.
+    FlatJoint {
+        /// Elements along the radius N_r (≥ 1; 1 for Zhao et al. 2021).
+        radial_elements: u16,
+        /// Elements around the circumference N_α (≥ 1; 3 for Zhao et al. 2021).
+        circumferential_elements: u16,
+        /// Radius multiplier λ: interface radius `λ min(r_i, r_j)` \[-\].
+        radius_multiplier: Real,
+        /// Friction coefficient of broken (unbonded) elements \[-\].
+        friction: Real,
+    },
+    /// A linear parallel bond (Potyondy & Cundall 2004) beside the contact's linear part (the
+    /// linear law of its two materials, which carries on once the bond has broken).
+    ParallelBond {
+        /// Radius multiplier λ̄: bond radius `λ̄ min(r_i, r_j)` \[-\].
+        radius_multiplier: Real,
+        /// Moment contribution β̄ in [0, 1]: 0 carries no moment in the bond's strength, 1 the
+        /// full bending and twisting moments \[-\].
+        moment_factor: Real,
+    },
+}
+
+/// The installation gap of a bond rule.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum InstallationGap {
+    /// A gap in metres, the same for every contact (negative: only contacts overlapping by more).
+    Absolute {
+        /// Largest gap bonded \[m\].
+        gap_m: Real,
+    },
+    /// A fraction of the smaller radius of the two particles: contacts with
+    /// `g ≤ ratio · min(r_i, r_j)` are bonded.
+    MinRadiusRatio {
+        /// The fraction \[-\].
+        ratio: Real,
+    },
+}
+
+impl Default for InstallationGap {
+    fn default() -> Self {
+        InstallationGap::Absolute { gap_m: 0.0 }
+    }
+}
+
+impl InstallationGap {
+    /// The gap \[m\] up to which a contact of radii `ri`, `rj` is bonded.
+    pub fn gap_for(&self, ri: Real, rj: Real) -> Real {
+        match *self {
+            InstallationGap::Absolute { gap_m } => gap_m,
+            InstallationGap::MinRadiusRatio { ratio } => ratio * ri.min(rj),
+        }
+    }
+}
+
+impl BondSpec {
+    /// Check the rule (`prefix` is `bonds[k]`, `n_materials` the scene's material count).
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming the field: an unknown material, a modulus, stiffness
+    /// ratio or radius multiplier that is not > 0, a strength < 0, a friction angle outside
+    /// [0, 90) degrees, a friction < 0, a moment factor outside [0, 1], no elements or more than
+    /// 65,535, a gap that is not finite.
+    pub fn validate(&self, prefix: &str, n_materials: usize) -> Result<()> {
+        if let MaterialPair::Pair(a, b) = self.materials {
+            for m in [a, b] {
+                if m >= n_materials {
+                    return Err(GtmError::invalid(
+                        format!("{prefix}.materials"),
+                        format!("Pair({a}, {b})"),
+                        format!(
+                            "names material {m}, but there {} only {n_materials} material{} \
+                             (indices start at 0); use a material of `materials`, or `All`",
+                            if n_materials == 1 { "is" } else { "are" },
+                            if n_materials == 1 { "" } else { "s" }
+                        ),
+                    ));
+                }
+            }
+        }
+        require_positive(&format!("{prefix}.bond_modulus_pa"), self.bond_modulus_pa)?;
+        require_positive(
+            &format!("{prefix}.bond_stiffness_ratio"),
+            self.bond_stiffness_ratio,
+        )?;
+        require_non_negative(
+            &format!("{prefix}.tensile_strength_pa"),
+            self.tensile_strength_pa,
+        )?;
+        require_non_negative(&format!("{prefix}.cohesion_pa"), self.cohesion_pa)?;
+        let phi = self.friction_angle_deg;
+        if !(phi.is_finite() && (0.0..90.0).contains(&phi)) {
+            return Err(GtmError::invalid(
+                format!("{prefix}.friction_angle_deg"),
+                phi,
+                "must lie in [0, 90) degrees",
+            ));
+        }
+        match self.law {
+            BondLawSpec::FlatJoint {
+                radial_elements,
+                circumferential_elements,
+                radius_multiplier,
+                friction,
+            } => {
+                let p = format!("{prefix}.law");
+                for (name, n) in [
+                    ("radial_elements", radial_elements),
+                    ("circumferential_elements", circumferential_elements),
+                ] {
+                    if n == 0 {
+                        return Err(GtmError::invalid(
+                            format!("{p}.{name}"),
+                            0,
+                            "a flat joint needs at least 1 element in each direction",
+                        ));
+                    }
+                }
+                if radial_elements as u32 * circumferential_elements as u32 > u16::MAX as u32 {
+                    return Err(GtmError::invalid(
+                        format!("{p}.circumferential_elements"),
+                        circumferential_elements,
+                        format!(
+                            "radial_elements × circumferential_elements must not exceed {} \
+                             (radial_elements = {radial_elements})",
+                            u16::MAX
+                        ),
+                    ));
+                }
+                require_positive(&format!("{p}.radius_multiplier"), radius_multiplier)?;
+                require_non_negative(&format!("{p}.friction"), friction)?;
+            }
+            BondLawSpec::ParallelBond {
+                radius_multiplier,
+                moment_factor,
+            } => {
+                let p = format!("{prefix}.law");
+                require_positive(&format!("{p}.radius_multiplier"), radius_multiplier)?;
+                if !(moment_factor.is_finite() && (0.0..=1.0).contains(&moment_factor)) {
+                    return Err(GtmError::invalid(
+                        format!("{p}.moment_factor"),
+                        moment_factor,
+                        "must lie in [0, 1] (0: the bond carries no moment in its strength, 1: \
+                         the full moments)",
+                    ));
+                }
+            }
+        }
+        match self.installation_gap {
+            InstallationGap::Absolute { gap_m } => {
+                require_finite(&format!("{prefix}.installation_gap.gap_m"), gap_m)
+            }
+            InstallationGap::MinRadiusRatio { ratio } => {
+                require_finite(&format!("{prefix}.installation_gap.ratio"), ratio)
+            }
+        }
+    }
+
+    /// The bond of a contact of radii `ri`, `rj` whose linear part (from its materials) is
+    /// `linear`.
+    ///
+    /// # Errors
+    /// Those of the flat-joint and parallel-bond constructors (not reached by a validated rule).
+    pub fn bond(&self, ri: Real, rj: Real, linear: LinearParams) -> Result<BondChoice> {
+        let strength = BondStrength::new(
+            self.tensile_strength_pa,
+            self.cohesion_pa,
+            self.friction_angle_deg.to_radians(),
+        )?;
+        Ok(match self.law {
+            BondLawSpec::FlatJoint {
+                radial_elements,
+                circumferential_elements,
+                radius_multiplier,
+                friction,
+            } => BondChoice::FlatJoint(FlatJointParams::ball_ball(
+                self.bond_modulus_pa,
+                self.bond_stiffness_ratio,
+                ri,
+                rj,
+                radius_multiplier,
+                friction,
+                strength,
+                radial_elements,
+                circumferential_elements,
+                Microstructure::Bonded,
+            )?),
+            BondLawSpec::ParallelBond {
+                radius_multiplier,
+                moment_factor,
+            } => BondChoice::ParallelBond(ParallelBondParams::ball_ball(
+                linear,
+                self.bond_modulus_pa,
+                self.bond_stiffness_ratio,
+                ri,
+                rj,
+                radius_multiplier,
+                moment_factor,
+                strength,
+            )?),
+        })
+    }
+}
+
+/// The index of the bond rule of a contact between materials `a` and `b`: the `Pair` rule of
+/// the two, else the `All` rule, else none.
+pub fn bond_rule_of(bonds: &[BondSpec], a: usize, b: usize) -> Option<usize> {
+    let (a, b) = (a.min(b), a.max(b));
+    bonds
+        .iter()
+        .position(
+            |r| matches!(r.materials, MaterialPair::Pair(x, y) if (x.min(y), x.max(y)) == (a, b)),
+        )
+        .or_else(|| bonds.iter().position(|r| r.materials == MaterialPair::All))
 }
 
 /// Where the particles come from.
@@ -679,6 +954,27 @@ impl Scene {
                 require_positive(&format!("{p}.stress_area_m2"), a)?;
             }
         }
+        for (k, b) in self.bonds.iter().enumerate() {
+            let p = format!("bonds[{k}]");
+            b.validate(&p, nm)?;
+            let norm = |m: MaterialPair| match m {
+                MaterialPair::Pair(a, b) => MaterialPair::Pair(a.min(b), a.max(b)),
+                all => all,
+            };
+            if let Some(j) = self.bonds[..k]
+                .iter()
+                .position(|o| norm(o.materials) == norm(b.materials))
+            {
+                return Err(GtmError::invalid(
+                    format!("{p}.materials"),
+                    format!("{:?}", b.materials),
+                    format!(
+                        "bonds[{j}] already has these materials; give each material pair (and \
+                         `All`) at most one rule"
+                    ),
+                ));
+            }
+        }
         let r = &self.run;
         if r.steps == 0 {
             return Err(GtmError::invalid("run.steps", 0, "must be at least 1"));
@@ -813,17 +1109,23 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
             wall
         })
         .collect();
-    let sim = Simulation::new(
+    let mut sim = Simulation::new(
         store,
         scene.materials.clone(),
         walls,
         scene.run.settings.to_sim(),
     )?;
-    // A servo needs the stress it controls: an automatic area of 0 leaves it blind.
+    install_scene_bonds(scene, &mut sim)?;
+    // A servo needs the stress it controls, and a moving wall (a loading platen) is there to
+    // measure one: an automatic area of 0 leaves them blind.
     let specs = scene.wall_specs();
     for (k, w) in sim.walls.iter().enumerate() {
-        let servo = matches!(w.motion, WallMotion::Servo { .. });
-        if servo
+        let loading = match w.motion {
+            WallMotion::Servo { .. } => true,
+            WallMotion::Velocity { velocity_m_s } => velocity_m_s != Vec3::ZERO,
+            _ => false,
+        };
+        if loading
             && w.area == WallArea::Auto
             && w.current_area.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
         {
@@ -837,9 +1139,9 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
             return Err(GtmError::invalid(
                 field,
                 format!("{} (automatic area {} m²)", specs[k].name, w.current_area),
-                "the servo wall's stress area cannot be determined from the other walls (an \
-                 automatic area needs the opposing plane pairs across it, or a cylinder wall); \
-                 give `stress_area_m2`",
+                "the stress area of this servo or moving wall cannot be determined from the \
+                 other walls (an automatic area needs the opposing plane pairs across it, or a \
+                 cylinder wall); give `stress_area_m2` (e.g. the specimen's cross-section)",
             ));
         }
     }
@@ -852,6 +1154,67 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         ));
     }
     Ok(sim)
+}
+
+/// Install the scene's bonds ([`Scene::bonds`], [`BondSpec`]) on `sim`, built from the scene
+/// and not stepped yet. Returns the parallel bonds and flat joints installed.
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `bonds[k].installation_gap` when a rule's gap exceeds the
+/// Verlet skin (contacts farther apart are not seen; raise `run.settings.skin_m`), and the errors
+/// of the bond constructors and of [`Simulation::install_bonds`].
+pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<(usize, usize)> {
+    if scene.bonds.is_empty() {
+        return Ok((0, 0));
+    }
+    let r_max = sim.particles.radius.iter().copied().fold(0.0, Real::max);
+    let mut widest: Real = Real::NEG_INFINITY;
+    for (k, b) in scene.bonds.iter().enumerate() {
+        let g = b.installation_gap.gap_for(r_max, r_max);
+        if g > sim.skin() {
+            return Err(GtmError::invalid(
+                format!("bonds[{k}].installation_gap"),
+                format!("{:?} ({g:e} m)", b.installation_gap),
+                format!(
+                    "exceeds the Verlet skin {:e} m, beyond which contacts are not seen; raise \
+                     `run.settings.skin_m` or lower the gap",
+                    sim.skin()
+                ),
+            ));
+        }
+        widest = widest.max(g);
+    }
+    let p = sim.particles.clone();
+    let mut err: Option<GtmError> = None;
+    let counts = sim.install_bonds(widest, |c| {
+        let (ri, rj) = (p.radius[c.i], p.radius[c.j]);
+        let k = bond_rule_of(
+            &scene.bonds,
+            p.material[c.i] as usize,
+            p.material[c.j] as usize,
+        )?;
+        let rule = &scene.bonds[k];
+        if c.gap > rule.installation_gap.gap_for(ri, rj) {
+            return None;
+        }
+        match rule.bond(ri, rj, c.linear) {
+            Ok(b) => Some((b, k as u32)),
+            Err(e) => {
+                err.get_or_insert_with(|| {
+                    GtmError::invalid(
+                        format!("bonds[{k}]"),
+                        format!("the contact of particles {} and {}", c.i, c.j),
+                        e.to_string(),
+                    )
+                });
+                None
+            }
+        }
+    })?;
+    match err {
+        Some(e) => Err(e),
+        None => Ok(counts),
+    }
 }
 
 #[cfg(test)]

@@ -38,6 +38,8 @@ pub enum CacheOutcome {
     Stored(PathBuf),
     /// Generated; no cache directory was given.
     Disabled,
+    /// Bonded from this particle file ([`super::ParticleFile`]; never cached).
+    ParticleFile(PathBuf),
 }
 
 impl CacheOutcome {
@@ -47,6 +49,9 @@ impl CacheOutcome {
             CacheOutcome::Hit(p) => format!("loaded from {}", p.display()),
             CacheOutcome::Stored(p) => format!("generated, cached in {}", p.display()),
             CacheOutcome::Disabled => "generated (no cache)".to_string(),
+            CacheOutcome::ParticleFile(p) => {
+                format!("bonded from the particles of {}", p.display())
+            }
         }
     }
 }

@@ -79,9 +79,10 @@ pub(crate) fn inputs_of(record: &RunRecord) -> Result<String> {
     })
 }
 
-/// Magic of a test checkpoint file (format version 1), in the envelope of
+/// Magic of a test checkpoint file (format version 2: the stress-area rule of the uniaxial and
+/// tension runs), in the envelope of
 /// [`gtm_sim::envelope`].
-pub const TEST_CHECKPOINT_MAGIC: &[u8; 8] = b"GTMLAB01";
+pub const TEST_CHECKPOINT_MAGIC: &[u8; 8] = b"GTMLAB02";
 
 pub(crate) fn write(path: &Path, ck: &TestCheckpoint) -> Result<()> {
     let bytes = envelope::encode(TEST_CHECKPOINT_MAGIC, ck, &path.display().to_string())?;
@@ -530,6 +531,6 @@ mod tests {
         let e = decode(b"GTMSIM01", "x.checkpoint.bin", INPUTS)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("not a GTMLAB01 file"), "{e}");
+        assert!(e.contains("not a GTMLAB02 file"), "{e}");
     }
 }

@@ -48,7 +48,13 @@
 mod cache;
 mod checkpoint;
 mod files;
+mod particles;
 mod plots;
+
+pub use particles::{
+    bounding_cylinder, check_round, mineral_index, particle_file_specimen, roundness, ParticleFile,
+    MIN_ROUNDNESS,
+};
 
 pub use checkpoint::{checkpoint_path, Checkpointing};
 
@@ -64,11 +70,14 @@ use std::time::Instant;
 use gtm_core::{GtmError, Real, Result};
 use gtm_lab::{
     BrazilianResult, BrazilianRun, BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport,
-    ReportContext, ReportOptions, TensionResult, TensionRun, TensionSettings, TestReport,
-    TriaxialResult, TriaxialRun, TriaxialSettings, UniaxialResult, UniaxialRun, UniaxialSettings,
+    ReportContext, ReportOptions, StressArea, TensionResult, TensionRun, TensionSettings,
+    TestReport, TriaxialResult, TriaxialRun, TriaxialSettings, UniaxialResult, UniaxialRun,
+    UniaxialSettings,
 };
 use gtm_sim::{SimSettings, Simulation};
-use gtm_texture::{cache_key, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats};
+use gtm_texture::{
+    cache_key, fnv1a64, ContactClass, Rock, Specimen, SpecimenSpec, SpecimenStats, Vessel,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::{write_json_atomic, write_ron_atomic};
@@ -174,6 +183,12 @@ pub struct LabJob {
     pub crack_frames: usize,
     /// Checkpoints of the tests ([`Checkpointing`]; `None`: never).
     pub checkpointing: Option<Checkpointing>,
+    /// Test the particles of this file instead of a generated specimen ([`ParticleFile`]; the
+    /// spec's vessel, grain shape and seed are then not used, nor the cache).
+    pub particles: Option<ParticleFile>,
+    /// Stress area of the uniaxial and direct tension tests ([`StressArea`]; default
+    /// [`StressArea::Auto`]).
+    pub stress_area: StressArea,
 }
 
 impl LabJob {
@@ -195,6 +210,38 @@ impl LabJob {
             options: ReportOptions::default(),
             crack_frames: 10,
             checkpointing: Some(Checkpointing::default()),
+            particles: None,
+            stress_area: StressArea::Auto,
+        }
+    }
+
+    /// The nominal radius of the specimen \[m\], for [`StressArea::Nominal`]: half the
+    /// diameter of the generated cylinder, or of a particle file's `--diameter-mm`.
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming `--stress-area` for a particle file without a nominal
+    /// diameter, or a generated box.
+    pub fn nominal_radius(&self) -> Result<Real> {
+        if let Some(pf) = &self.particles {
+            return pf.diameter_m.map(|d| 0.5 * d).ok_or_else(|| {
+                GtmError::invalid(
+                    "--stress-area",
+                    "nominal",
+                    format!(
+                        "the nominal size of the particles of {} is not known; give it with \
+                         --diameter-mm (or choose auto, or an area in mm^2)",
+                        pf.path.display()
+                    ),
+                )
+            });
+        }
+        match self.spec.vessel {
+            Vessel::Cylinder { diameter_m, .. } => Ok(0.5 * diameter_m),
+            Vessel::Box { .. } => Err(GtmError::invalid(
+                "--stress-area",
+                "nominal",
+                "a box specimen has no nominal radius; give the area in mm^2",
+            )),
         }
     }
 
@@ -203,6 +250,19 @@ impl LabJob {
     /// # Errors
     /// As [`specimen_cached`].
     pub fn specimen(&self, progress: &mut ProgressFn) -> Result<(Specimen, CacheOutcome)> {
+        if let Some(pf) = &self.particles {
+            let s = particle_file_specimen(&self.rock, pf, &mut |stage, fraction| {
+                progress(LabProgress::Genesis { stage, fraction })
+            })?;
+            if self.stress_area.is_auto() {
+                check_round(&s.sim.particles, &pf.path)?;
+            }
+            progress(LabProgress::SpecimenReady {
+                particles: s.sim.particles.len(),
+                from_cache: false,
+            });
+            return Ok((s, CacheOutcome::ParticleFile(pf.path.clone())));
+        }
         let (s, c) = specimen_cached(
             &self.rock,
             &self.spec,
@@ -217,13 +277,31 @@ impl LabJob {
     }
 
     fn record(&self, protocol: Option<Protocol>, sim: Option<&Simulation>) -> RunRecord {
+        let mut spec = self.spec;
+        let mut key = format!("{:016x}", cache_key(&self.rock, &self.spec));
+        if let Some(pf) = &self.particles {
+            if let Some(sim) = sim {
+                let (d, h) = bounding_cylinder(&sim.particles.pos, &sim.particles.radius);
+                spec.vessel = Vessel::Cylinder {
+                    diameter_m: pf.diameter_m.unwrap_or(d),
+                    height_m: pf.height_m.unwrap_or(h),
+                };
+            }
+            // The particle file's content stands for the specimen (there is no cache entry).
+            key = std::fs::read(&pf.path).map_or_else(
+                |_| "particles:unreadable".to_string(),
+                |b| format!("particles:{:016x}", fnv1a64(&b)),
+            );
+        }
         RunRecord {
             gtm_version: env!("CARGO_PKG_VERSION").to_string(),
             job: protocol.map_or("specimen", |p| p.name()).to_string(),
             rock_source: self.rock_source.clone(),
             seed: self.spec.seed,
-            specimen_cache_key: format!("{:016x}", cache_key(&self.rock, &self.spec)),
-            specimen: self.spec,
+            specimen_cache_key: key,
+            specimen: spec,
+            particles: self.particles.clone(),
+            stress_area: self.stress_area,
             protocol,
             report_options: self.options,
             sim_settings: sim.map(|s| s.settings.clone()),
@@ -244,10 +322,17 @@ pub struct RunRecord {
     pub rock_source: String,
     /// Seed of the specimen.
     pub seed: u64,
-    /// [`gtm_texture::cache_key`] of the specimen, 16 hex digits.
+    /// [`gtm_texture::cache_key`] of the specimen, 16 hex digits (`particles:` and the FNV-1a
+    /// hash of the file for a particle file).
     pub specimen_cache_key: String,
-    /// The specimen spec.
+    /// The specimen spec (for a particle file: its cylinder, nominal or bounding).
     pub specimen: SpecimenSpec,
+    /// The particle file tested instead of a generated specimen.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles: Option<ParticleFile>,
+    /// Stress area of the uniaxial and direct tension tests (left out when automatic).
+    #[serde(default, skip_serializing_if = "StressArea::is_auto")]
+    pub stress_area: StressArea,
     /// The protocol and its settings (`None` for a specimen job).
     pub protocol: Option<Protocol>,
     /// Analysis choices.
@@ -350,6 +435,19 @@ pub fn run_test_in_dir(
         st.record_cracks = true;
         st
     });
+    if !record.stress_area.is_auto()
+        && matches!(protocol, Protocol::Triaxial(_) | Protocol::Brazilian(_))
+    {
+        return Err(GtmError::invalid(
+            "--stress-area",
+            format!("{:?}", record.stress_area),
+            format!(
+                "the {} test has its own area (the confining wall's section; the disc's 2F/(pi D \
+                 t)); only the uniaxial and direct tension tests take a stress area",
+                protocol.name()
+            ),
+        ));
+    }
     let ck_path = checkpoint_path(dir);
     let inputs = checkpoint::inputs_of(&record)?;
     let mut sim = sim.clone();
@@ -405,7 +503,7 @@ pub fn run_test_in_dir(
         Protocol::Uniaxial(s) => {
             let mut run = match resumed_run {
                 Some(checkpoint::RunState::Uniaxial(r)) => r,
-                _ => UniaxialRun::start(&mut sim, s)?,
+                _ => UniaxialRun::start_with_area(&mut sim, s, record.stress_area)?,
             };
             let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
             while !run.advance(&mut sim, CHUNK, &mut sample)? {
@@ -428,7 +526,7 @@ pub fn run_test_in_dir(
         Protocol::DirectTension(s) => {
             let mut run = match resumed_run {
                 Some(checkpoint::RunState::Tension(r)) => r,
-                _ => TensionRun::start(&mut sim, s)?,
+                _ => TensionRun::start_with_area(&mut sim, s, record.stress_area)?,
             };
             let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
             while !run.advance(&mut sim, CHUNK, &mut sample)? {
@@ -561,6 +659,14 @@ pub fn run_brazilian_job(
     settings: &BrazilianSettings,
     progress: &mut ProgressFn,
 ) -> Result<TestRun> {
+    if let Some(pf) = &job.particles {
+        return Err(GtmError::invalid(
+            "--particles",
+            pf.path.display(),
+            "the Brazilian test runs on generated discs only (the disc axis and thickness of a \
+             particle file are not inferred); test particle files with ucs, triaxial or tension",
+        ));
+    }
     let mut s = *settings;
     if matches!(job.spec.vessel, gtm_texture::Vessel::Cylinder { .. }) {
         s.disc_axis = DiscAxis::Z;

@@ -1,0 +1,283 @@
+//! Lab specimens from a user's particle file (`gtm ucs --particles FILE`): a packing made by
+//! another DEM code, or by gtm, bonded with the micro-parameters of one mineral of a rock file.
+//!
+//! * **Particles.** The CSV of [`crate::particles_csv`] (`x,y,z,r` in metres). Coincident or
+//!   heavily overlapping spheres (centres closer than the larger radius) are an error naming
+//!   both lines ([`crate::particles_csv::read_packing_csv`]).
+//! * **Minerals and bonds.** Every particle is of one mineral of the rock (`--mineral`, a name,
+//!   abbreviation or 0-based index; a rock of one mineral needs none), and the whole specimen is
+//!   one grain: every touching or overlapping contact (gap ≤ 0) becomes a flat joint of that
+//!   mineral (`E_b`, `k_b`, μ_c, `σ_t,b`, `C_b`, `φ_b`; `N_r = 1`, `N_α = 3`, radius multiplier
+//!   1), exactly the stage-1 single-mineral model of the calibration
+//!   ([`gtm_texture::single_mineral_specimen`]). Particles get the mineral's density and the
+//!   mineral's `E_c`, `k_c`, μ_c for the frictional contacts that form later.
+//! * **Geometry.** The tests load the particles along z, between platens on the lowest and the
+//!   highest particle surface, about the axis through the middle of the particles' bounding box
+//!   ([`gtm_lab::extent::CylinderExtent`]). The recorded cylinder (the nominal size) is
+//!   `--diameter-mm` × `--height-mm` when given, otherwise the bounding cylinder of the
+//!   particles: diameter `2 max(ρ + r)`, height `max(z + r) − min(z − r)`.
+//! * **Stress area.** The automatic area `π max(ρ + r)²` is only meaningful on a cylinder: on a
+//!   particle file it is an error when the particles do not reach out to at least 85 % of that
+//!   radius in each of 12 sectors around the axis (a box, a slab, a half cylinder) — give the
+//!   area or the nominal diameter then ([`check_round`]).
+
+use std::path::{Path, PathBuf};
+
+use gtm_core::{GtmError, Real, Result, Vec3};
+use gtm_lab::extent::CylinderExtent;
+use gtm_texture::{PackedSpecimen, Rock, Specimen, Vessel};
+use serde::{Deserialize, Serialize};
+
+use crate::particles_csv::read_packing_csv;
+
+/// A specimen from a particle file: the file and the mineral of every particle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParticleFile {
+    /// The particle CSV (`x,y,z,r`, metres).
+    pub path: PathBuf,
+    /// Index of the mineral of the rock that every particle and every bond is made of.
+    pub mineral: usize,
+    /// Nominal diameter \[m\] (`--diameter-mm`); `None`: the bounding cylinder's.
+    pub diameter_m: Option<Real>,
+    /// Nominal height \[m\] (`--height-mm`); `None`: the bounding cylinder's.
+    pub height_m: Option<Real>,
+}
+
+/// The mineral of `rock` named by `choice` (name or abbreviation, case-insensitive, or a 0-based
+/// index); `None`: the rock's only mineral.
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `--mineral` when it names no mineral of the rock, or when it
+/// is missing and the rock has several (the message lists them).
+pub fn mineral_index(rock: &Rock, choice: Option<&str>) -> Result<usize> {
+    let list = || {
+        rock.minerals
+            .iter()
+            .enumerate()
+            .map(|(k, m)| format!("{k} = {} ({})", m.name, m.abbreviation))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let Some(c) = choice else {
+        if rock.minerals.len() == 1 {
+            return Ok(0);
+        }
+        return Err(GtmError::invalid(
+            "--mineral",
+            "(none)",
+            format!(
+                "{} has {} minerals; say which one the particles and their flat joints are made \
+                 of: {}",
+                rock.name,
+                rock.minerals.len(),
+                list()
+            ),
+        ));
+    };
+    let t = c.trim();
+    if let Ok(k) = t.parse::<usize>() {
+        if k < rock.minerals.len() {
+            return Ok(k);
+        }
+    }
+    rock.minerals
+        .iter()
+        .position(|m| m.name.eq_ignore_ascii_case(t) || m.abbreviation.eq_ignore_ascii_case(t))
+        .ok_or_else(|| {
+            GtmError::invalid(
+                "--mineral",
+                c,
+                format!("is no mineral of {}; give one of {}", rock.name, list()),
+            )
+        })
+}
+
+/// The bounding cylinder of the particles about the z axis through the middle of their bounding
+/// box: `(diameter 2 max(ρ + r), height max(z + r) − min(z − r))` \[m\].
+pub fn bounding_cylinder(pos: &[Vec3], radius: &[Real]) -> (Real, Real) {
+    let mut p = gtm_core::particles::ParticleStore::new();
+    for (x, r) in pos.iter().zip(radius) {
+        // Finite positions and positive radii (checked by the reader): push cannot fail.
+        let _ = p.push(*x, *r, 1.0, 0);
+    }
+    let e = CylinderExtent::of(&p);
+    (2.0 * e.radius, e.height())
+}
+
+/// Smallest fraction of the outer radius `max(ρ + r)` that the particles reach in each of 12
+/// sectors around the z axis ([`CylinderExtent`]): about 1 for a cylinder, 0.71 for a square
+/// box, 0 when a sector is empty.
+pub fn roundness(p: &gtm_core::particles::ParticleStore) -> Real {
+    const SECTORS: usize = 12;
+    let e = CylinderExtent::of(p);
+    if !e.radius.is_finite() || e.radius <= 0.0 {
+        return 0.0;
+    }
+    let mut reach = [0.0; SECTORS];
+    for i in 0..p.len() {
+        let d = p.pos[i] - e.centre;
+        let a = d.y.atan2(d.x) + std::f64::consts::PI;
+        let k = ((a / std::f64::consts::TAU * SECTORS as Real) as usize).min(SECTORS - 1);
+        reach[k] = Real::max(reach[k], e.radial_distance(p.pos[i]) + p.radius[i]);
+    }
+    reach.iter().copied().fold(Real::INFINITY, Real::min) / e.radius
+}
+
+/// Smallest [`roundness`] of a particle file on which the automatic stress area is accepted.
+pub const MIN_ROUNDNESS: Real = 0.85;
+
+/// Check that the automatic stress area `π max(ρ + r)²` can be determined on the particles of
+/// `sim` (a particle file): they must fill a cylinder about z ([`roundness`] at least
+/// [`MIN_ROUNDNESS`]).
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `--stress-area`.
+pub fn check_round(p: &gtm_core::particles::ParticleStore, source: &Path) -> Result<()> {
+    let k = roundness(p);
+    if k >= MIN_ROUNDNESS {
+        return Ok(());
+    }
+    let e = CylinderExtent::of(p);
+    Err(GtmError::invalid(
+        "--stress-area",
+        "auto",
+        format!(
+            "the automatic stress area cannot be determined on {}: its particles reach the outer \
+             radius max(rho + r) = {:.4} mm about the z axis in some directions but only {:.0} % \
+             of it in others, so they do not form a cylinder about z (the area pi R0^2 would be \
+             wrong); give the area (--stress-area <mm2>), or --stress-area nominal with \
+             --diameter-mm",
+            source.display(),
+            e.radius * 1e3,
+            100.0 * k
+        ),
+    ))
+}
+
+/// Read the particle file of `pf` and bond it with mineral `pf.mineral` of `rock` (module docs).
+///
+/// # Errors
+/// Those of [`read_packing_csv`] (file, line and column; coincident or heavily overlapping
+/// spheres name both lines); [`GtmError::InvalidInput`] naming `--particles` for a file with
+/// fewer than two particles or no touching pair, `--mineral` for an index out of range, and the
+/// errors of [`gtm_texture::single_mineral_specimen`].
+pub fn particle_file_specimen(
+    rock: &Rock,
+    pf: &ParticleFile,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<Specimen> {
+    let spheres = read_packing_csv(&pf.path)?;
+    if spheres.len() < 2 {
+        return Err(GtmError::invalid(
+            "--particles",
+            pf.path.display(),
+            format!(
+                "the file holds {} particle(s); a specimen needs at least two",
+                spheres.len()
+            ),
+        ));
+    }
+    let Some(min) = rock.minerals.get(pf.mineral) else {
+        return Err(GtmError::invalid(
+            "--mineral",
+            pf.mineral,
+            format!(
+                "the rock has {} minerals (0-based index)",
+                rock.minerals.len()
+            ),
+        ));
+    };
+    let mut particles = gtm_core::particles::ParticleStore::new();
+    for &(x, r) in &spheres {
+        particles.push(x, r, min.density, 0)?;
+    }
+    let (pos, rad): (Vec<Vec3>, Vec<Real>) = spheres.into_iter().unzip();
+    let (d, h) = bounding_cylinder(&pos, &rad);
+    let vessel = Vessel::Cylinder {
+        diameter_m: pf.diameter_m.unwrap_or(d),
+        height_m: pf.height_m.unwrap_or(h),
+    };
+    let n = particles.len();
+    let packed = PackedSpecimen {
+        particles,
+        vessel,
+        isotropic_stress_pa: 0.0,
+        target_stress_pa: 0.0,
+        wall_stress_pa: Vec::new(),
+        unbalanced_force_ratio: 0.0,
+        converged: true,
+        created: n,
+        floaters_enlarged: 0,
+        floaters_removed: 0,
+        floaters_left: 0,
+        dem_steps: 0,
+        radius_scale: 1.0,
+        time_s: 0.0,
+    };
+    let s = gtm_texture::single_mineral_specimen(rock, &packed, pf.mineral, progress)?;
+    if s.sim.flat_joints().is_empty() {
+        return Err(GtmError::invalid(
+            "--particles",
+            pf.path.display(),
+            "no two particles touch (every gap > 0), so there is nothing to bond; the file must \
+             hold a packing whose particles are in contact",
+        ));
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gtm_core::particles::ParticleStore;
+
+    fn store(pts: &[(Vec3, Real)]) -> ParticleStore {
+        let mut p = ParticleStore::new();
+        for &(x, r) in pts {
+            p.push(x, r, 2650.0, 0).unwrap();
+        }
+        p
+    }
+
+    #[test]
+    fn a_ring_is_round_a_square_is_not() {
+        let ring: Vec<(Vec3, Real)> = (0..36)
+            .map(|k| {
+                let a = k as Real * std::f64::consts::TAU / 36.0;
+                (Vec3::new(a.cos(), a.sin(), 0.0), 0.05)
+            })
+            .collect();
+        assert!(roundness(&store(&ring)) > 0.99);
+        let mut square = Vec::new();
+        for i in 0..11 {
+            for j in 0..11 {
+                square.push((Vec3::new(i as Real * 0.1, j as Real * 0.1, 0.0), 0.05));
+            }
+        }
+        let k = roundness(&store(&square));
+        assert!((0.6..0.8).contains(&k), "{k}");
+        let e = check_round(&store(&square), Path::new("box.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--stress-area") && e.contains("cannot be determined"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn minerals_by_name_abbreviation_or_index() {
+        let rock = Rock::from_ron_str(gtm_texture::rock::LAC_DU_BONNET_RON, "ldb").unwrap();
+        assert_eq!(mineral_index(&rock, Some("Qz")).unwrap(), 2);
+        assert_eq!(mineral_index(&rock, Some("alkali feldspar")).unwrap(), 1);
+        assert_eq!(mineral_index(&rock, Some("3")).unwrap(), 3);
+        let e = mineral_index(&rock, Some("olivine"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--mineral") && e.contains("Bt"), "{e}");
+        let e = mineral_index(&rock, None).unwrap_err().to_string();
+        assert!(e.contains("--mineral") && e.contains("4 minerals"), "{e}");
+        let one = rock.single_mineral(2).unwrap();
+        assert_eq!(mineral_index(&one, None).unwrap(), 0);
+    }
+}
