@@ -261,3 +261,163 @@ fn lab_errors_name_the_flag_and_value() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A particle CSV: slightly overlapping spheres (radius 0.25 mm, spacing 0.49 mm) on a cubic
+/// lattice, kept where `keep(x, y)` (centres in mm about the z axis), `layers` high.
+fn lattice_csv(path: &std::path::Path, layers: i32, keep: impl Fn(f64, f64) -> bool) -> usize {
+    let mut text = String::from("# a test lattice\nx,y,z,r\n");
+    let mut n = 0;
+    for k in 0..layers {
+        for i in -4..=4 {
+            for j in -4..=4 {
+                let (x, y) = (i as f64 * 0.49, j as f64 * 0.49);
+                if keep(x, y) {
+                    text.push_str(&format!(
+                        "{:e},{:e},{:e},2.5e-4\n",
+                        x * 1e-3,
+                        y * 1e-3,
+                        k as f64 * 0.49e-3
+                    ));
+                    n += 1;
+                }
+            }
+        }
+    }
+    std::fs::write(path, text).unwrap();
+    n
+}
+
+#[test]
+fn ucs_on_a_particle_csv_states_its_stress_area() {
+    let d = temp_dir("particles");
+    let csv = d.join("lattice.csv");
+    let n = lattice_csv(&csv, 8, |x, y| x * x + y * y <= 1.5 * 1.5);
+    let run = |extra: &[&str], out: &str| {
+        gtm()
+            .args(["ucs", "--particles"])
+            .arg(&csv)
+            .args([
+                "--mineral",
+                "Qz",
+                "--max-steps",
+                "200",
+                "--sample-interval",
+                "20",
+            ])
+            .args(["--threads", "2", "--checkpoint-interval-s", "0", "--out"])
+            .arg(d.join(out))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // The default: the automatic area pi max(rho + r)^2, stated in the summary.
+    let o = run(&[], "auto");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("lattice.csv bonded as quartz") && text.contains("stress area"),
+        "{text}"
+    );
+    assert!(text.contains("auto: pi (R0 (1 - e_l))^2"), "{text}");
+    let summary = |out: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join(out).join("summary.json")).unwrap())
+            .unwrap()
+    };
+    let v = summary("auto");
+    assert_eq!(v["test"], "uniaxial");
+    assert_eq!(v["steps"], 200);
+    assert_eq!(v["particles"].as_u64().unwrap() as usize, n);
+    assert!(v["contacts"].as_u64().unwrap() > n as u64, "{v}");
+    // R0 = max(rho + r): the lattice's outer centres lie at 1.47 mm (0.49 x 3, on the axes).
+    let auto = v["stress_area_mm2"].as_f64().unwrap();
+    let r0 = 1.47 + 0.25;
+    assert!(
+        (auto - std::f64::consts::PI * r0 * r0).abs() < 1e-6,
+        "{auto}"
+    );
+    let ron = std::fs::read_to_string(d.join("auto/run.ron")).unwrap();
+    assert!(
+        ron.contains("lattice.csv") && ron.contains("particles:"),
+        "{ron}"
+    );
+    // The nominal area of a 3 mm cylinder, and a fixed one.
+    let o = run(
+        &["--stress-area", "nominal", "--diameter-mm", "3"],
+        "nominal",
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = summary("nominal");
+    let nominal = v["stress_area_mm2"].as_f64().unwrap();
+    assert!(
+        (nominal - std::f64::consts::PI * 2.25).abs() < 1e-9,
+        "{nominal}"
+    );
+    assert!(v["stress_area"].as_str().unwrap().starts_with("nominal"));
+    // Same forces, smaller area: the stresses scale by the ratio of the areas.
+    let peak = |v: &serde_json::Value| v["peak_stress_mpa"].as_f64().unwrap();
+    let ratio = peak(&v) / peak(&summary("auto"));
+    assert!((ratio - auto / nominal).abs() < 1e-9 * ratio, "{ratio}");
+    let o = run(&["--stress-area", "7.5"], "fixed");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary("fixed")["stress_area_mm2"], 7.5);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_particle_files_and_areas_are_errors_naming_the_place() {
+    let d = temp_dir("badparticles");
+    let out = d.join("o");
+    let ucs = |csv: &std::path::Path, extra: &[&str]| {
+        let o = gtm()
+            .args(["ucs", "--particles"])
+            .arg(csv)
+            .args(["--max-steps", "10", "--out"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    // Coincident particles: the error names the file and both lines.
+    let csv = d.join("twice.csv");
+    std::fs::write(
+        &csv,
+        "x,y,z,r\n0,0,0,2.5e-4\n4.9e-4,0,0,2.5e-4\n# again\n0,0,0,2.5e-4\n",
+    )
+    .unwrap();
+    let err = ucs(&csv, &["--mineral", "Qz"]);
+    assert!(
+        err.contains("twice.csv:5:") && err.contains("line 2") && err.contains("coincide"),
+        "{err}"
+    );
+    // A box of particles has no automatic (cylindrical) area.
+    let csv = d.join("box.csv");
+    lattice_csv(&csv, 6, |_, _| true);
+    let err = ucs(&csv, &["--mineral", "Qz"]);
+    assert!(
+        err.contains("--stress-area") && err.contains("cannot be determined"),
+        "{err}"
+    );
+    // Nominal needs the nominal diameter of a particle file.
+    let err = ucs(&csv, &["--mineral", "Qz", "--stress-area", "nominal"]);
+    assert!(
+        err.contains("--stress-area") && err.contains("--diameter-mm"),
+        "{err}"
+    );
+    // A rock of several minerals needs --mineral; an unknown one is named.
+    let err = ucs(&csv, &[]);
+    assert!(err.contains("--mineral") && err.contains("Kfs"), "{err}");
+    let err = ucs(&csv, &["--mineral", "olivine"]);
+    assert!(
+        err.contains("--mineral") && err.contains("olivine"),
+        "{err}"
+    );
+    // Flags of generated specimens do not go with a particle file.
+    let err = ucs(&csv, &["--mineral", "Qz", "--seed", "3"]);
+    assert!(err.contains("--seed"), "{err}");
+    let err = ucs(&csv, &["--mineral", "Qz", "--stress-area", "-2"]);
+    assert!(err.contains("--stress-area") && err.contains("-2"), "{err}");
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

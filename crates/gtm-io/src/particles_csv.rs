@@ -66,7 +66,31 @@ pub fn read_packing_csv(path: &Path) -> Result<Vec<(Vec3, Real)>> {
 /// assert!(e.unwrap_err().to_string().starts_with("p.csv:3:"));
 /// ```
 pub fn parse_packing_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, Real)>> {
-    let (out, line_of) = parse_rows(text, source_name)?;
+    parse_packing_csv_with(text, source_name, None).map(|(v, _)| v)
+}
+
+/// One further column of a particle file, by row: the 1-based line and the value as written.
+pub type ColumnValues = Vec<(usize, String)>;
+
+/// [`read_packing_csv`] that also returns the values of the further column `column` (its name,
+/// case-insensitive), when the header has it.
+///
+/// # Errors
+/// As [`read_packing_csv`]; a row without a value in `column` names its line and the column.
+pub fn read_packing_csv_with(
+    path: &Path,
+    column: &str,
+) -> Result<(Vec<(Vec3, Real)>, Option<ColumnValues>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, "cannot read", e))?;
+    parse_packing_csv_with(&text, &path.display().to_string(), Some(column))
+}
+
+fn parse_packing_csv_with(
+    text: &str,
+    source_name: &str,
+    column: Option<&str>,
+) -> Result<(Vec<(Vec3, Real)>, Option<ColumnValues>)> {
+    let (out, line_of, extra) = parse_rows_with(text, source_name, column)?;
     if let Some((a, b)) = heavy_overlap(&out) {
         let ((xa, ra), (xb, rb)) = (out[a], out[b]);
         let d = (xa - xb).length();
@@ -86,7 +110,7 @@ pub fn parse_packing_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, Rea
             ),
         });
     }
-    Ok(out)
+    Ok((out, extra))
 }
 
 /// Parse particle CSV text; `source_name` names the source in error messages (usually the path).
@@ -114,6 +138,15 @@ type Spheres = Vec<(Vec3, Real)>;
 
 /// The spheres and the 1-based line of each.
 fn parse_rows(text: &str, source_name: &str) -> Result<(Spheres, Vec<usize>)> {
+    parse_rows_with(text, source_name, None).map(|(v, l, _)| (v, l))
+}
+
+/// [`parse_rows`], and the values of the further column `column` when the header has it.
+fn parse_rows_with(
+    text: &str,
+    source_name: &str,
+    column: Option<&str>,
+) -> Result<(Spheres, Vec<usize>, Option<ColumnValues>)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err = |line: usize, message: String| GtmError::Parse {
         file: source_name.to_string(),
@@ -147,6 +180,16 @@ fn parse_rows(text: &str, source_name: &str) -> Result<(Spheres, Vec<usize>)> {
             ),
         ));
     }
+
+    // The further column asked for, if the header has it (after x,y,z,r).
+    let extra_at = column.and_then(|c| {
+        names
+            .iter()
+            .skip(COLUMNS.len())
+            .position(|n| n.eq_ignore_ascii_case(c.trim()))
+            .map(|k| (k + COLUMNS.len(), c))
+    });
+    let mut extra: Option<ColumnValues> = extra_at.map(|_| Vec::new());
 
     // Rows.
     let mut out = Vec::new();
@@ -188,10 +231,24 @@ fn parse_rows(text: &str, source_name: &str) -> Result<(Spheres, Vec<usize>)> {
                 format!("column `r`: radius {r} m must be > 0"),
             ));
         }
+        if let (Some((k, name)), Some(values)) = (extra_at, extra.as_mut()) {
+            match fields.get(k) {
+                Some(&v) if !v.is_empty() => values.push((line_no, v.to_string())),
+                _ => {
+                    return Err(err(
+                        line_no,
+                        format!(
+                            "missing value in column `{name}` (column {} of the header)",
+                            k + 1
+                        ),
+                    ))
+                }
+            }
+        }
         out.push((Vec3::new(v[0], v[1], v[2]), r));
         line_of.push(line_no);
     }
-    Ok((out, line_of))
+    Ok((out, line_of, extra))
 }
 
 /// The first pair `(i, j)`, `i < j` by `j` then `i`, of spheres whose centres are closer than

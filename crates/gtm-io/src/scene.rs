@@ -20,6 +20,16 @@
 //!         effective_modulus_pa: 1.0e9, stiffness_ratio: 1.5, friction: 0.0,
 //!         motion: Servo(target_stress_pa: 1.0e5, relaxation: 0.5, max_speed_m_s: 0.5),
 //!     ),
+//!     // Bonds installed before the first step (none by default): a rule per material pair
+//!     // (`Pair(0, 1)`) or for every pair (`All`); see `BondSpec`.
+//!     bonds: [
+//!         (materials: All,
+//!          law: FlatJoint(radial_elements: 1, circumferential_elements: 3,
+//!                         radius_multiplier: 1.0, friction: 0.6),
+//!          bond_modulus_pa: 1.0e9, bond_stiffness_ratio: 1.5,
+//!          tensile_strength_pa: 1.0e6, cohesion_pa: 2.0e6, friction_angle_deg: 30.0,
+//!          installation_gap: MinRadiusRatio(ratio: 0.01)),
+//!     ],
 //!     // More walls, each with its own shape and motion.
 //!     walls: [
 //!         (name: "floor", shape: Plane(point_m: (0, 0, -0.001), inward_normal: (0, 0, 1)),
@@ -50,7 +60,15 @@
 //!   or left out (= `None`). Fields with a default may be left out.
 //! * After parsing, [`Scene::validate`] checks every value; an error names the field with its
 //!   path, e.g. `materials[0].effective_modulus_pa`, `walls[2].shape.inward_normal`,
-//!   `run.settings.timestep_factor`, `particles.radius_min_m`.
+//!   `run.settings.timestep_factor`, `particles.radius_min_m`, `bonds[0].tensile_strength_pa`.
+//! * **Bonds** ([`BondSpec`]): [`build_simulation`] installs them on the contacts of the
+//!   particles as built (before the first step, so `gtm run` and `gtm check` see them; a resumed
+//!   run takes them from its checkpoint). The installation gap is absolute
+//!   (`Absolute(gap_m: ...)`, metres) or a fraction of the smaller radius of the two particles
+//!   (`MinRadiusRatio(ratio: ...)`). A CSV with a `material` column gives the particles their
+//!   materials, and so the material pairs of the rules.
+//! * A servo or moving wall needs a stress area: an automatic area that the other walls do not
+//!   determine (two platens and no side walls) is an error; give `stress_area_m2`.
 //!
 //! **Stop rule.** A run ends after `run.steps` steps (counted from the start of the run, also when
 //! resumed), once the simulated time reaches `run.end_time_s`, or earlier when
@@ -75,7 +93,7 @@ use gtm_sim::{BondChoice, SimSettings, Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::io_err;
-use crate::particles_csv::read_packing_csv;
+use crate::particles_csv::read_packing_csv_with;
 
 /// Most particles a scene may generate (`particles.count`): about 50 GB with their contacts.
 pub const MAX_GENERATED_PARTICLES: usize = 100_000_000;
@@ -398,11 +416,13 @@ pub enum Particles {
         initial_solid_fraction: Real,
     },
     /// Spheres read from a particle CSV file (`x,y,z,r` in metres, see
-    /// [`crate::particles_csv`]); the density comes from the material.
+    /// [`crate::particles_csv`]); the density comes from the material. A further column
+    /// `material` (a 0-based index into `materials`) gives each particle its own material;
+    /// without it every particle has `material`.
     Csv {
         /// Path of the CSV file, relative to the scene file's directory unless absolute.
         path: PathBuf,
-        /// Material index (0-based) of every particle.
+        /// Material index (0-based) of every particle (when the file has no `material` column).
         #[serde(default)]
         material: usize,
     },
@@ -1073,7 +1093,7 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         }
         Particles::Csv { path, material } => {
             let p = resolve_path(scene_dir, path);
-            let spheres = read_packing_csv(&p)?;
+            let (spheres, column) = read_packing_csv_with(&p, "material")?;
             if spheres.is_empty() {
                 return Err(GtmError::invalid(
                     "particles.path",
@@ -1081,9 +1101,26 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
                     "the particle file has no particles (only a header)",
                 ));
             }
-            let rho = scene.materials[*material].density_kg_m3;
-            for (x, r) in spheres {
-                store.push(x, r, rho, *material as u32)?;
+            let nm = scene.materials.len();
+            let materials: Vec<usize> = match column {
+                None => vec![*material; spheres.len()],
+                Some(values) => values
+                    .iter()
+                    .map(|(line, v)| match v.parse::<usize>() {
+                        Ok(m) if m < nm => Ok(m),
+                        _ => Err(GtmError::Parse {
+                            file: p.display().to_string(),
+                            line: *line,
+                            message: format!(
+                                "column `material`: `{v}` is no material index of the scene \
+                                 (0-based, below {nm})"
+                            ),
+                        }),
+                    })
+                    .collect::<Result<_>>()?,
+            };
+            for ((x, r), m) in spheres.into_iter().zip(materials) {
+                store.push(x, r, scene.materials[m].density_kg_m3, m as u32)?;
             }
         }
     }
@@ -1521,6 +1558,236 @@ mod tests {
         let e = build_simulation(&s, t.path()).unwrap_err();
         assert!(matches!(e, GtmError::Io { .. }), "{e:?}");
         assert!(e.to_string().contains("missing.csv"), "{e}");
+    }
+
+    /// A flat-joint rule for `materials` with the tensile strength `t` \[Pa\].
+    fn fj_rule(materials: &str, t: &str) -> String {
+        format!(
+            "(materials: {materials}, law: FlatJoint(radial_elements: 1, \
+             circumferential_elements: 3, radius_multiplier: 1.0, friction: 0.5), \
+             bond_modulus_pa: 1.0e8, bond_stiffness_ratio: 1.5, tensile_strength_pa: {t}, \
+             cohesion_pa: 2.0e6, friction_angle_deg: 30.0)"
+        )
+    }
+
+    const PB_RULE: &str = "(materials: Pair(1, 0), law: ParallelBond(radius_multiplier: 0.8, \
+        moment_factor: 0.5), bond_modulus_pa: 2.0e8, bond_stiffness_ratio: 2.0, \
+        tensile_strength_pa: 3.0e6, cohesion_pa: 4.0e6, friction_angle_deg: 20.0, \
+        installation_gap: Absolute(gap_m: 1.0e-6))";
+
+    /// The base scene on `particles` with two materials and the given bond rules.
+    fn bonded(particles: &str, rules: &[String]) -> String {
+        scene_text(particles, "", "")
+            .replace(
+                "friction: 0.3)],",
+                "friction: 0.3), (name: \"n\", density_kg_m3: 3000.0, effective_modulus_pa: \
+                 2.0e8, stiffness_ratio: 1.5, friction: 0.4)],",
+            )
+            .replace(
+                "    run: (",
+                &format!("    bonds: [{}],\n    run: (", rules.join(", ")),
+            )
+    }
+
+    /// A row of six touching spheres along x (overlap 1 µm), materials 0 0 0 1 1 1.
+    fn row_csv(dir: &Path) {
+        let mut text = String::from("x,y,z,r,material\n");
+        for k in 0..6 {
+            text.push_str(&format!(
+                "{:e},2e-3,2e-3,2.5e-4,{}\n",
+                5e-4 + k as f64 * 4.99e-4,
+                k / 3
+            ));
+        }
+        std::fs::write(dir.join("row.csv"), text).unwrap();
+    }
+
+    #[test]
+    fn bonds_are_installed_per_material_pair() {
+        let t = TempDir::new("scene_bonds");
+        row_csv(t.path());
+        let csv = "Csv(path: \"row.csv\")";
+        // Flat joints for every pair, a parallel bond for the 0-1 pair.
+        let text = bonded(csv, &[fj_rule("All", "1.0e6"), PB_RULE.to_string()]);
+        let s = parse_scene(&text, "b.ron").unwrap();
+        let sim = build_simulation(&s, t.path()).unwrap();
+        assert_eq!(sim.particles.material, vec![0, 0, 0, 1, 1, 1]);
+        assert!((sim.particles.density(4) - 3000.0).abs() < 1e-9);
+        // Five contacts: 0-1, 1-2 and 3-4, 4-5 inside the materials, 2-3 between them.
+        assert_eq!(sim.flat_joints().len(), 4);
+        assert_eq!(sim.parallel_bonds().len(), 1);
+        assert_eq!(sim.parallel_bonds().pairs[0], [2, 3]);
+        assert_eq!(sim.parallel_bonds().tag, vec![1]);
+        assert!(sim.flat_joints().tag.iter().all(|&t| t == 0));
+        let pb = &sim.parallel_bonds().params[0];
+        assert!((pb.moment_factor - 0.5).abs() < 1e-15);
+        assert!((pb.radius - 0.8 * 2.5e-4).abs() < 1e-15);
+        assert!((pb.kn - 2.0e8 / 5e-4).abs() < 1e-3);
+        assert!((pb.strength.tensile - 3.0e6).abs() < 1e-9);
+        let fj = &sim.flat_joints().params[0];
+        assert!((fj.kn - 1.0e8 / 5e-4).abs() < 1e-3);
+        assert!((fj.strength.tensile - 1.0e6).abs() < 1e-9);
+        // Only a rule for one pair: the other contacts stay frictional.
+        let text = bonded(csv, &[PB_RULE.to_string()]);
+        let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
+        assert_eq!(
+            (sim.parallel_bonds().len(), sim.flat_joints().len()),
+            (1, 0)
+        );
+        // The bonds run, and the resolved scene (run.ron) builds the same bonds.
+        let mut sim = sim;
+        for _ in 0..5 {
+            sim.step().unwrap();
+        }
+        let r = parse_scene(&text, "b.ron").unwrap().resolved(t.path());
+        let back = ron::ser::to_string_pretty(&r, ron::ser::PrettyConfig::default()).unwrap();
+        let again = build_simulation(&parse_scene(&back, "run.ron").unwrap(), t.path()).unwrap();
+        assert_eq!(again.parallel_bonds().pairs, vec![[2, 3]]);
+        // A gap of 0.5 % of the radius bonds the touching contacts, a negative gap none.
+        let gapped = |g: &str| {
+            let rule = fj_rule("All", "1.0e6").replace(
+                "friction_angle_deg: 30.0)",
+                &format!("friction_angle_deg: 30.0, installation_gap: {g})"),
+            );
+            let text = bonded(csv, &[rule]);
+            let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
+            sim.flat_joints().len()
+        };
+        assert_eq!(gapped("MinRadiusRatio(ratio: 0.005)"), 5);
+        assert_eq!(gapped("Absolute(gap_m: -2.0e-6)"), 0);
+    }
+
+    #[test]
+    fn bad_bonds_name_the_field_and_value() {
+        let t = TempDir::new("scene_bad_bonds");
+        row_csv(t.path());
+        let csv = "Csv(path: \"row.csv\")";
+        let cases: Vec<(String, &str, &str)> = vec![
+            (
+                bonded(GEN, &[fj_rule("All", "-3.0e6")]),
+                "bonds[0].tensile_strength_pa",
+                "-3000000",
+            ),
+            (
+                bonded(GEN, &[fj_rule("All", "1e6"), fj_rule("Pair(0, 2)", "1e6")]),
+                "bonds[1].materials",
+                "Pair(0, 2)",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[fj_rule("Pair(1, 0)", "1e6"), fj_rule("Pair(0, 1)", "1e6")],
+                ),
+                "bonds[1].materials",
+                "Pair(0, 1)",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[fj_rule("All", "1e6").replace("radial_elements: 1", "radial_elements: 0")],
+                ),
+                "bonds[0].law.radial_elements",
+                "0",
+            ),
+            (
+                bonded(GEN, &[fj_rule("All", "1e6").replace("30.0", "90.0")]),
+                "bonds[0].friction_angle_deg",
+                "90",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[PB_RULE.replace("moment_factor: 0.5", "moment_factor: 1.5")],
+                ),
+                "bonds[0].law.moment_factor",
+                "1.5",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[PB_RULE.replace("bond_modulus_pa: 2.0e8", "bond_modulus_pa: 0.0")],
+                ),
+                "bonds[0].bond_modulus_pa",
+                "0",
+            ),
+        ];
+        for (text, field, value) in cases {
+            let e = err(&text);
+            match &e {
+                GtmError::InvalidInput {
+                    field: f, value: v, ..
+                } => {
+                    assert_eq!(f, field, "{e}");
+                    assert!(v.contains(value), "{e}");
+                }
+                other => panic!("{field}: expected InvalidInput, got {other:?}"),
+            }
+        }
+        // A gap beyond the Verlet skin is refused when the simulation is built.
+        let rule = PB_RULE.replace("Absolute(gap_m: 1.0e-6)", "Absolute(gap_m: 1.0e-3)");
+        let s = parse_scene(&bonded(csv, &[rule]), "b.ron").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(
+            m.contains("bonds[0].installation_gap") && m.contains("skin"),
+            "{m}"
+        );
+        // A material column naming no material names the file and line.
+        std::fs::write(
+            t.path().join("bad.csv"),
+            "x,y,z,r,material\n0,0,0,1e-4,0\n1e-3,0,0,1e-4,2\n",
+        )
+        .unwrap();
+        let s = parse_scene(&bonded("Csv(path: \"bad.csv\")", &[]), "b.ron").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(m.contains("bad.csv:3:") && m.contains("material"), "{m}");
+    }
+
+    #[test]
+    fn a_moving_platen_without_a_stress_area_is_an_error() {
+        let t = TempDir::new("scene_moving");
+        row_csv(t.path());
+        let platen = |area: &str| {
+            format!(
+                r#"Scene(name: "p", seed: 1,
+    materials: [(name: "m", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3),
+                (name: "n", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3)],
+    particles: Csv(path: "row.csv"),
+    walls: [(name: "top", shape: Plane(point_m: (0, 0, 0.00225), inward_normal: (0, 0, -1)),
+         effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.0,
+         motion: Velocity(velocity_m_s: (0, 0, -0.01)){area})],
+    run: (steps: 10),
+)"#
+            )
+        };
+        let s = parse_scene(&platen(""), "p.ron").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(
+            m.contains("walls[0].stress_area_m2") && m.contains("top"),
+            "{m}"
+        );
+        let s = parse_scene(&platen(", stress_area_m2: 1e-6"), "p.ron").unwrap();
+        assert!(build_simulation(&s, t.path()).is_ok());
+    }
+
+    #[test]
+    fn the_example_bonded_scene_parses_and_installs_its_bonds() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes/bonded_cylinder.ron");
+        let s = load_scene(&path).unwrap();
+        assert_eq!(s.bonds.len(), 1);
+        let sim = build_simulation(&s, path.parent().unwrap()).unwrap();
+        assert_eq!(sim.particles.len(), 1865);
+        assert_eq!(sim.parallel_bonds().len(), 0);
+        // Every contact of the packing within 0.5 % of the smaller radius.
+        assert!(
+            sim.flat_joints().len() > 5000,
+            "{}",
+            sim.flat_joints().len()
+        );
+        assert!(sim
+            .walls
+            .iter()
+            .all(|w| w.area == WallArea::Fixed(1.9634954e-5)));
     }
 
     #[test]
