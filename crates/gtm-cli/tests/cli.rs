@@ -359,7 +359,8 @@ fn ucs_on_a_particle_csv_states_its_stress_area() {
     assert!((ratio - auto / nominal).abs() < 1e-9 * ratio, "{ratio}");
     let o = run(&["--stress-area", "7.5"], "fixed");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(summary("fixed")["stress_area_mm2"], 7.5);
+    let fixed = summary("fixed")["stress_area_mm2"].as_f64().unwrap();
+    assert!((fixed - 7.5).abs() < 1e-12, "{fixed}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -52,8 +52,8 @@ mod particles;
 mod plots;
 
 pub use particles::{
-    bounding_cylinder, check_round, mineral_index, particle_file_specimen, roundness, ParticleFile,
-    MIN_ROUNDNESS,
+    bounding_cylinder, check_round, min_reach, mineral_index, particle_file_specimen, ParticleFile,
+    SECTORS,
 };
 
 pub use checkpoint::{checkpoint_path, Checkpointing};

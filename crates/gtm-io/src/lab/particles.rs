@@ -16,10 +16,10 @@
 //!   ([`gtm_lab::extent::CylinderExtent`]). The recorded cylinder (the nominal size) is
 //!   `--diameter-mm` × `--height-mm` when given, otherwise the bounding cylinder of the
 //!   particles: diameter `2 max(ρ + r)`, height `max(z + r) − min(z − r)`.
-//! * **Stress area.** The automatic area `π max(ρ + r)²` is only meaningful on a cylinder: on a
-//!   particle file it is an error when the particles do not reach out to at least 85 % of that
-//!   radius in each of 12 sectors around the axis (a box, a slab, a half cylinder) — give the
-//!   area or the nominal diameter then ([`check_round`]).
+//! * **Stress area.** The automatic area `π R0²`, `R0 = max(ρ + r)`, is only meaningful on a
+//!   cylinder: on a particle file it is an error when the particles do not reach `R0 − 2 r_max`
+//!   in each 10° sector around the axis (a box, a slab, a half cylinder) — give the area or the
+//!   nominal diameter then ([`check_round`]).
 
 use std::path::{Path, PathBuf};
 
@@ -104,52 +104,63 @@ pub fn bounding_cylinder(pos: &[Vec3], radius: &[Real]) -> (Real, Real) {
     (2.0 * e.radius, e.height())
 }
 
-/// Smallest fraction of the outer radius `max(ρ + r)` that the particles reach in each of 12
-/// sectors around the z axis ([`CylinderExtent`]): about 1 for a cylinder, 0.71 for a square
-/// box, 0 when a sector is empty.
-pub fn roundness(p: &gtm_core::particles::ParticleStore) -> Real {
-    const SECTORS: usize = 12;
+/// Sectors around the z axis in which [`min_reach`] looks for particles.
+pub const SECTORS: usize = 36;
+
+/// The smallest reach of the particles over [`SECTORS`] sectors of 10° around the z axis
+/// ([`CylinderExtent`]): in each sector, the largest `ρ + r` of the particles whose angular span
+/// `θ ± asin(r/ρ)` overlaps it (0 for an empty sector) \[m\]. About `max(ρ + r)` for a
+/// cylinder, 0.71 of it for a square prism.
+pub fn min_reach(p: &gtm_core::particles::ParticleStore) -> Real {
+    use std::f64::consts::TAU;
     let e = CylinderExtent::of(p);
-    if !e.radius.is_finite() || e.radius <= 0.0 {
-        return 0.0;
-    }
+    let width = TAU / SECTORS as Real;
     let mut reach = [0.0; SECTORS];
     for i in 0..p.len() {
         let d = p.pos[i] - e.centre;
-        let a = d.y.atan2(d.x) + std::f64::consts::PI;
-        let k = ((a / std::f64::consts::TAU * SECTORS as Real) as usize).min(SECTORS - 1);
-        reach[k] = Real::max(reach[k], e.radial_distance(p.pos[i]) + p.radius[i]);
+        let rho = e.radial_distance(p.pos[i]);
+        let outer = rho + p.radius[i];
+        let half = if rho > p.radius[i] {
+            (p.radius[i] / rho).asin()
+        } else {
+            std::f64::consts::PI
+        };
+        let a = d.y.atan2(d.x).rem_euclid(TAU);
+        let first = ((a - half) / width).floor() as i64;
+        let last = ((a + half) / width).floor() as i64;
+        for k in first..=last.min(first + SECTORS as i64 - 1) {
+            let k = k.rem_euclid(SECTORS as i64) as usize;
+            reach[k] = Real::max(reach[k], outer);
+        }
     }
-    reach.iter().copied().fold(Real::INFINITY, Real::min) / e.radius
+    reach.iter().copied().fold(Real::INFINITY, Real::min)
 }
 
-/// Smallest [`roundness`] of a particle file on which the automatic stress area is accepted.
-pub const MIN_ROUNDNESS: Real = 0.85;
-
-/// Check that the automatic stress area `π max(ρ + r)²` can be determined on the particles of
-/// `sim` (a particle file): they must fill a cylinder about z ([`roundness`] at least
-/// [`MIN_ROUNDNESS`]).
+/// Check that the automatic stress area `π R0²`, `R0 = max(ρ + r)`, can be determined on the
+/// particles `p` of the particle file `source`: they must fill a cylinder about z, reaching
+/// `R0 − 2 r_max` at least in every 10° sector ([`min_reach`]; a square prism reaches about
+/// `0.71 R0` towards its faces).
 ///
 /// # Errors
 /// [`GtmError::InvalidInput`] naming `--stress-area`.
 pub fn check_round(p: &gtm_core::particles::ParticleStore, source: &Path) -> Result<()> {
-    let k = roundness(p);
-    if k >= MIN_ROUNDNESS {
+    let e = CylinderExtent::of(p);
+    let reach = min_reach(p);
+    if e.radius.is_finite() && e.radius > 0.0 && reach >= e.radius - 2.0 * e.r_max {
         return Ok(());
     }
-    let e = CylinderExtent::of(p);
     Err(GtmError::invalid(
         "--stress-area",
         "auto",
         format!(
             "the automatic stress area cannot be determined on {}: its particles reach the outer \
-             radius max(rho + r) = {:.4} mm about the z axis in some directions but only {:.0} % \
-             of it in others, so they do not form a cylinder about z (the area pi R0^2 would be \
-             wrong); give the area (--stress-area <mm2>), or --stress-area nominal with \
-             --diameter-mm",
+             radius max(rho + r) = {:.4} mm about the z axis in some directions but only {:.4} mm \
+             in others (less than that radius minus two particle radii), so they do not form a \
+             cylinder about z and pi R0^2 would be wrong; give the area (--stress-area <mm2>), \
+             or --stress-area nominal with --diameter-mm",
             source.display(),
             e.radius * 1e3,
-            100.0 * k
+            reach * 1e3
         ),
     ))
 }
@@ -247,15 +258,17 @@ mod tests {
                 (Vec3::new(a.cos(), a.sin(), 0.0), 0.05)
             })
             .collect();
-        assert!(roundness(&store(&ring)) > 0.99);
+        assert!(min_reach(&store(&ring)) > 0.99 * 1.05);
+        assert!(check_round(&store(&ring), Path::new("ring.csv")).is_ok());
         let mut square = Vec::new();
         for i in 0..11 {
             for j in 0..11 {
                 square.push((Vec3::new(i as Real * 0.1, j as Real * 0.1, 0.0), 0.05));
             }
         }
-        let k = roundness(&store(&square));
-        assert!((0.6..0.8).contains(&k), "{k}");
+        // Half side 0.55, half diagonal 0.757: towards the faces the reach is about 0.55.
+        let k = min_reach(&store(&square));
+        assert!((0.54..0.6).contains(&k), "{k}");
         let e = check_round(&store(&square), Path::new("box.csv"))
             .unwrap_err()
             .to_string();
