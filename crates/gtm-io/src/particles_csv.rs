@@ -77,10 +77,7 @@ pub type ColumnValues = Vec<(usize, String)>;
 ///
 /// # Errors
 /// As [`read_packing_csv`]; a row without a value in `column` names its line and the column.
-pub fn read_packing_csv_with(
-    path: &Path,
-    column: &str,
-) -> Result<(Vec<(Vec3, Real)>, Option<ColumnValues>)> {
+pub fn read_packing_csv_with(path: &Path, column: &str) -> Result<(Spheres, Option<ColumnValues>)> {
     let text = std::fs::read_to_string(path).map_err(|e| io_err(path, "cannot read", e))?;
     parse_packing_csv_with(&text, &path.display().to_string(), Some(column))
 }
@@ -89,7 +86,7 @@ fn parse_packing_csv_with(
     text: &str,
     source_name: &str,
     column: Option<&str>,
-) -> Result<(Vec<(Vec3, Real)>, Option<ColumnValues>)> {
+) -> Result<(Spheres, Option<ColumnValues>)> {
     let (out, line_of, extra) = parse_rows_with(text, source_name, column)?;
     if let Some((a, b)) = heavy_overlap(&out) {
         let ((xa, ra), (xb, rb)) = (out[a], out[b]);
@@ -134,7 +131,7 @@ pub fn parse_particles_csv(text: &str, source_name: &str) -> Result<Vec<(Vec3, R
 }
 
 /// Spheres `(centre [m], radius [m])`.
-type Spheres = Vec<(Vec3, Real)>;
+pub type Spheres = Vec<(Vec3, Real)>;
 
 /// The spheres and the 1-based line of each.
 fn parse_rows(text: &str, source_name: &str) -> Result<(Spheres, Vec<usize>)> {

@@ -1,5 +1,6 @@
 //! Every reader of `gtm-io` through the mutation fuzzer of [`gtm_io::fuzz`]: scene RON (the
-//! shipped `data/scenes/box_compaction.ron`, the documentation's example, a CSV scene), rock
+//! shipped `data/scenes/box_compaction.ron`, the documentation's example, a CSV scene, a bonded
+//! CSV scene), rock
 //! RON (`data/rocks/lac_du_bonnet.ron`), particle CSV, simulation checkpoints (as read, and
 //! with the mutated content sealed again so that it gets past the checksum to the decoder and
 //! the checks of the restored state), and the files `gtm run --resume` reads back: `run.ron`
@@ -308,6 +309,41 @@ fn formats(root: &Path) -> Vec<Format> {
 "#,
         csv_path.display()
     );
+    // A bonded CSV scene: touching spheres of two materials (a `material` column), flat joints
+    // inside the materials, parallel bonds between them.
+    let mut bonded_csv = String::from("x,y,z,r,material\n");
+    for k in 0..40 {
+        let (i, j, l) = (k % 4, (k / 4) % 5, k / 20);
+        bonded_csv.push_str(&format!(
+            "{:e},{:e},{:e},4.5e-4,{}\n",
+            i as f64 * 0.899e-3,
+            j as f64 * 0.899e-3,
+            l as f64 * 0.899e-3,
+            l
+        ));
+    }
+    std::fs::write(root.join("bonded.csv"), bonded_csv).unwrap();
+    let bonded_scene = csv_scene
+        .replace(
+            &csv_path.display().to_string(),
+            &root.join("bonded.csv").display().to_string(),
+        )
+        .replace(
+            "normal_damping_ratio: 0.2)],",
+            "normal_damping_ratio: 0.2),
+                 (name: \"n\", density_kg_m3: 3000.0, effective_modulus_pa: 2.0e9,
+                  stiffness_ratio: 1.2, friction: 0.5)],
+    bonds: [
+        (materials: All, law: FlatJoint(radial_elements: 2, circumferential_elements: 3,
+         radius_multiplier: 0.9, friction: 0.6), bond_modulus_pa: 1.0e9, bond_stiffness_ratio: 1.5,
+         tensile_strength_pa: 1.0e5, cohesion_pa: 2.0e5, friction_angle_deg: 30.0,
+         installation_gap: MinRadiusRatio(ratio: 0.01)),
+        (materials: Pair(1, 0), law: ParallelBond(radius_multiplier: 1.0, moment_factor: 0.5),
+         bond_modulus_pa: 1.5e9, bond_stiffness_ratio: 2.0, tensile_strength_pa: 5.0e4,
+         cohesion_pa: 1.0e5, friction_angle_deg: 20.0, installation_gap: Absolute(gap_m: 1.0e-6)),
+    ],",
+        );
+    assert!(bonded_scene.contains("bonds: ["));
     let doc_scene = br#"Scene(
     name: "box-compaction",
     seed: 42,
@@ -352,6 +388,7 @@ fn formats(root: &Path) -> Vec<Format> {
                 doc_scene,
                 small.into_bytes(),
                 csv_scene.into_bytes(),
+                bonded_scene.into_bytes(),
             ],
             scene_check(root.to_path_buf()),
         ),
