@@ -245,6 +245,28 @@ impl LabJob {
         }
     }
 
+    /// Before a test of `protocol` on the particle file of this job: an automatic stress area
+    /// needs a cylinder about z ([`check_round`]). Generated specimens are cylinders.
+    fn check_area(&self, protocol: &Protocol, specimen: &Specimen) -> Result<()> {
+        let Some(pf) = &self.particles else {
+            return Ok(());
+        };
+        let (field, advice) = match protocol {
+            Protocol::Triaxial(_) => (
+                "--particles",
+                "the triaxial test takes sigma1 over the section of the confining cylinder about \
+                 z, which needs a cylinder of particles",
+            ),
+            _ if !self.stress_area.is_auto() => return Ok(()),
+            _ => (
+                "--stress-area",
+                "give the area (--stress-area <mm2>), or --stress-area nominal with \
+                 --diameter-mm",
+            ),
+        };
+        check_round(&specimen.sim.particles, &pf.path, field, advice)
+    }
+
     /// The specimen of this job ([`specimen_cached`]).
     ///
     /// # Errors
@@ -254,9 +276,6 @@ impl LabJob {
             let s = particle_file_specimen(&self.rock, pf, &mut |stage, fraction| {
                 progress(LabProgress::Genesis { stage, fraction })
             })?;
-            if self.stress_area.is_auto() {
-                check_round(&s.sim.particles, &pf.path)?;
-            }
             progress(LabProgress::SpecimenReady {
                 particles: s.sim.particles.len(),
                 from_cache: false,
@@ -591,6 +610,7 @@ fn run_one(
 ) -> Result<TestRun> {
     let _lock = RunLock::acquire(dir)?;
     let (specimen, cache) = job.specimen(progress)?;
+    job.check_area(&protocol, &specimen)?;
     let names = class_names(&specimen.classes);
     let record = job.record(Some(protocol), Some(&specimen.sim));
     let report = run_test_in_dir(
@@ -756,6 +776,7 @@ fn triaxial_set(
             confining_stress_pa: c * 1e6,
             ..*settings
         });
+        job.check_area(&p, specimen)?;
         let dir = job.out_dir.join(triaxial_dir_name(c));
         let record = job.record(Some(p), Some(&specimen.sim));
         let label = format!("triaxial {} MPa", fmt_mpa(c));
@@ -810,6 +831,7 @@ pub fn run_envelope_job(
     let (specimen, cache) = job.specimen(progress)?;
     let names = class_names(&specimen.classes);
     let p = Protocol::Uniaxial(*uniaxial);
+    job.check_area(&p, &specimen)?;
     let dir = job.out_dir.join("ucs");
     let record = job.record(Some(p), Some(&specimen.sim));
     let report = run_test_in_dir(

@@ -19,7 +19,8 @@
 //! * **Stress area.** The automatic area `π R0²`, `R0 = max(ρ + r)`, is only meaningful on a
 //!   cylinder: on a particle file it is an error when the particles do not reach `R0 − 2 r_max`
 //!   in each 10° sector around the axis (a box, a slab, a half cylinder) — give the area or the
-//!   nominal diameter then ([`check_round`]).
+//!   nominal diameter then ([`check_round`]); the triaxial test, whose σ1 is over the confining
+//!   cylinder's section, refuses such particles.
 
 use std::path::{Path, PathBuf};
 
@@ -142,22 +143,27 @@ pub fn min_reach(p: &gtm_core::particles::ParticleStore) -> Real {
 /// `0.71 R0` towards its faces).
 ///
 /// # Errors
-/// [`GtmError::InvalidInput`] naming `--stress-area`.
-pub fn check_round(p: &gtm_core::particles::ParticleStore, source: &Path) -> Result<()> {
+/// [`GtmError::InvalidInput`] naming `field` (`--stress-area`; `--particles` for a test that
+/// takes no area), ending in `advice` (what to do instead).
+pub fn check_round(
+    p: &gtm_core::particles::ParticleStore,
+    source: &Path,
+    field: &str,
+    advice: &str,
+) -> Result<()> {
     let e = CylinderExtent::of(p);
     let reach = min_reach(p);
     if e.radius.is_finite() && e.radius > 0.0 && reach >= e.radius - 2.0 * e.r_max {
         return Ok(());
     }
     Err(GtmError::invalid(
-        "--stress-area",
+        field,
         "auto",
         format!(
             "the automatic stress area cannot be determined on {}: its particles reach the outer \
              radius max(rho + r) = {:.4} mm about the z axis in some directions but only {:.4} mm \
              in others (less than that radius minus two particle radii), so they do not form a \
-             cylinder about z and pi R0^2 would be wrong; give the area (--stress-area <mm2>), \
-             or --stress-area nominal with --diameter-mm",
+             cylinder about z and pi R0^2 would be wrong; {advice}",
             source.display(),
             e.radius * 1e3,
             reach * 1e3
@@ -259,7 +265,7 @@ mod tests {
             })
             .collect();
         assert!(min_reach(&store(&ring)) > 0.99 * 1.05);
-        assert!(check_round(&store(&ring), Path::new("ring.csv")).is_ok());
+        assert!(check_round(&store(&ring), Path::new("ring.csv"), "--stress-area", "").is_ok());
         let mut square = Vec::new();
         for i in 0..11 {
             for j in 0..11 {
@@ -269,11 +275,18 @@ mod tests {
         // Half side 0.55, half diagonal 0.757: towards the faces the reach is about 0.55.
         let k = min_reach(&store(&square));
         assert!((0.54..0.6).contains(&k), "{k}");
-        let e = check_round(&store(&square), Path::new("box.csv"))
-            .unwrap_err()
-            .to_string();
+        let e = check_round(
+            &store(&square),
+            Path::new("box.csv"),
+            "--stress-area",
+            "give the area",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
-            e.contains("--stress-area") && e.contains("cannot be determined"),
+            e.contains("--stress-area")
+                && e.contains("cannot be determined")
+                && e.ends_with("give the area)"),
             "{e}"
         );
     }
