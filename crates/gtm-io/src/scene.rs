@@ -20,6 +20,16 @@
 //!         effective_modulus_pa: 1.0e9, stiffness_ratio: 1.5, friction: 0.0,
 //!         motion: Servo(target_stress_pa: 1.0e5, relaxation: 0.5, max_speed_m_s: 0.5),
 //!     ),
+//!     // Bonds installed before the first step (none by default): a rule per material pair
+//!     // (`Pair(0, 1)`) or for every pair (`All`); see `BondSpec`.
+//!     bonds: [
+//!         (materials: All,
+//!          law: FlatJoint(radial_elements: 1, circumferential_elements: 3,
+//!                         radius_multiplier: 1.0, friction: 0.6),
+//!          bond_modulus_pa: 1.0e9, bond_stiffness_ratio: 1.5,
+//!          tensile_strength_pa: 1.0e6, cohesion_pa: 2.0e6, friction_angle_deg: 30.0,
+//!          installation_gap: MinRadiusRatio(ratio: 0.01)),
+//!     ],
 //!     // More walls, each with its own shape and motion.
 //!     walls: [
 //!         (name: "floor", shape: Plane(point_m: (0, 0, -0.001), inward_normal: (0, 0, 1)),
@@ -50,7 +60,15 @@
 //!   or left out (= `None`). Fields with a default may be left out.
 //! * After parsing, [`Scene::validate`] checks every value; an error names the field with its
 //!   path, e.g. `materials[0].effective_modulus_pa`, `walls[2].shape.inward_normal`,
-//!   `run.settings.timestep_factor`, `particles.radius_min_m`.
+//!   `run.settings.timestep_factor`, `particles.radius_min_m`, `bonds[0].tensile_strength_pa`.
+//! * **Bonds** ([`BondSpec`]): [`build_simulation`] installs them on the contacts of the
+//!   particles as built (before the first step, so `gtm run` and `gtm check` see them; a resumed
+//!   run takes them from its checkpoint). The installation gap is absolute
+//!   (`Absolute(gap_m: ...)`, metres) or a fraction of the smaller radius of the two particles
+//!   (`MinRadiusRatio(ratio: ...)`). A CSV with a `material` column gives the particles their
+//!   materials, and so the material pairs of the rules.
+//! * A servo or moving wall needs a stress area: an automatic area that the other walls do not
+//!   determine (two platens and no side walls) is an error; give `stress_area_m2`.
 //!
 //! **Stop rule.** A run ends after `run.steps` steps (counted from the start of the run, also when
 //! resumed), once the simulated time reaches `run.end_time_s`, or earlier when
@@ -60,6 +78,9 @@
 
 use std::path::{Path, PathBuf};
 
+use gtm_contact::{
+    BondStrength, FlatJointParams, LinearParams, Microstructure, ParallelBondParams,
+};
 use gtm_core::error::{require_finite, require_non_negative, require_positive};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
@@ -68,11 +89,11 @@ use gtm_geom::neighbour::BroadPhaseKind;
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::packing::random_box_packing;
-use gtm_sim::{SimSettings, Simulation, Wall, WallArea};
+use gtm_sim::{BondChoice, SimSettings, Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::io_err;
-use crate::particles_csv::read_packing_csv;
+use crate::particles_csv::read_packing_csv_with;
 
 /// Most particles a scene may generate (`particles.count`): about 50 GB with their contacts.
 pub const MAX_GENERATED_PARTICLES: usize = 100_000_000;
@@ -96,8 +117,280 @@ pub struct Scene {
     /// Further walls.
     #[serde(default)]
     pub walls: Vec<WallSpec>,
+    /// Bonds installed on the particle contacts before the first step ([`BondSpec`]); none by
+    /// default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bonds: Vec<BondSpec>,
     /// Run control: steps, stop rule, settings, output intervals.
     pub run: RunSpec,
+}
+
+/// One bond rule of a scene: which contacts it bonds (a material pair, or every pair), with
+/// which law and parameters, and up to which gap.
+///
+/// Every particle–particle contact whose two materials match the rule and whose gap
+/// `g = |x_j − x_i| − r_i − r_j` is at most the installation gap gets the bond; bonds start
+/// stress-free. A contact between materials `a` and `b` takes the rule with
+/// `materials: Pair(a, b)` (either order) if there is one, otherwise the rule with
+/// `materials: All`; a contact that matches no rule stays frictional. Stiffnesses follow the
+/// deformability method per contact, `k_n = E_b / (r_i + r_j)`, `k_s = k_n / κ_b`, and the bond
+/// radius is `λ min(r_i, r_j)`. The class tag of every bond (in the crack log) is the rule's
+/// index in `bonds`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BondSpec {
+    /// Which contacts: `All` (default: every material pair without its own rule) or
+    /// `Pair(a, b)` (material indices, 0-based, either order).
+    #[serde(default)]
+    pub materials: MaterialPair,
+    /// The law: `FlatJoint(...)` or `ParallelBond(...)`.
+    pub law: BondLawSpec,
+    /// Bond effective modulus E_b \[Pa\] (`k_n = E_b / (r_i + r_j)`).
+    pub bond_modulus_pa: Real,
+    /// Bond normal-to-shear stiffness ratio κ_b = k_n / k_s \[-\].
+    pub bond_stiffness_ratio: Real,
+    /// Tensile strength σ_c \[Pa\].
+    pub tensile_strength_pa: Real,
+    /// Cohesion c \[Pa\].
+    pub cohesion_pa: Real,
+    /// Friction angle φ of the bond's shear strength `c + σ tan φ` \[deg\], in [0, 90).
+    pub friction_angle_deg: Real,
+    /// Contacts up to this gap are bonded (default `Absolute(gap_m: 0.0)`: touching or
+    /// overlapping contacts).
+    #[serde(default)]
+    pub installation_gap: InstallationGap,
+}
+
+/// The material pair a bond rule applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum MaterialPair {
+    /// Every pair without a rule of its own.
+    #[default]
+    All,
+    /// Contacts between a particle of material `a` and one of material `b` (indices, 0-based;
+    /// `Pair(a, a)` for contacts inside material `a`).
+    Pair(usize, usize),
+}
+
+/// The bond law of a rule, with its geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum BondLawSpec {
+    /// A flat joint (Potyondy 2012): a bonded interface of `radial_elements × circumferential_elements`
+    /// elements that break one by one; broken elements slide with `friction`.
+    FlatJoint {
+        /// Elements along the radius N_r (≥ 1; 1 for Zhao et al. 2021).
+        radial_elements: u16,
+        /// Elements around the circumference N_α (≥ 1; 3 for Zhao et al. 2021).
+        circumferential_elements: u16,
+        /// Radius multiplier λ: interface radius `λ min(r_i, r_j)` \[-\].
+        radius_multiplier: Real,
+        /// Friction coefficient of broken (unbonded) elements \[-\].
+        friction: Real,
+    },
+    /// A linear parallel bond (Potyondy & Cundall 2004) beside the contact's linear part (the
+    /// linear law of its two materials, which carries on once the bond has broken).
+    ParallelBond {
+        /// Radius multiplier λ̄: bond radius `λ̄ min(r_i, r_j)` \[-\].
+        radius_multiplier: Real,
+        /// Moment contribution β̄ in [0, 1]: 0 carries no moment in the bond's strength, 1 the
+        /// full bending and twisting moments \[-\].
+        moment_factor: Real,
+    },
+}
+
+/// The installation gap of a bond rule.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum InstallationGap {
+    /// A gap in metres, the same for every contact (negative: only contacts overlapping by more).
+    Absolute {
+        /// Largest gap bonded \[m\].
+        gap_m: Real,
+    },
+    /// A fraction of the smaller radius of the two particles: contacts with
+    /// `g ≤ ratio · min(r_i, r_j)` are bonded.
+    MinRadiusRatio {
+        /// The fraction \[-\].
+        ratio: Real,
+    },
+}
+
+impl Default for InstallationGap {
+    fn default() -> Self {
+        InstallationGap::Absolute { gap_m: 0.0 }
+    }
+}
+
+impl InstallationGap {
+    /// The gap \[m\] up to which a contact of radii `ri`, `rj` is bonded.
+    pub fn gap_for(&self, ri: Real, rj: Real) -> Real {
+        match *self {
+            InstallationGap::Absolute { gap_m } => gap_m,
+            InstallationGap::MinRadiusRatio { ratio } => ratio * ri.min(rj),
+        }
+    }
+}
+
+impl BondSpec {
+    /// Check the rule (`prefix` is `bonds[k]`, `n_materials` the scene's material count).
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`] naming the field: an unknown material, a modulus, stiffness
+    /// ratio or radius multiplier that is not > 0, a strength < 0, a friction angle outside
+    /// [0, 90) degrees, a friction < 0, a moment factor outside [0, 1], no elements or more than
+    /// 65,535, a gap that is not finite.
+    pub fn validate(&self, prefix: &str, n_materials: usize) -> Result<()> {
+        if let MaterialPair::Pair(a, b) = self.materials {
+            for m in [a, b] {
+                if m >= n_materials {
+                    return Err(GtmError::invalid(
+                        format!("{prefix}.materials"),
+                        format!("Pair({a}, {b})"),
+                        format!(
+                            "names material {m}, but there {} only {n_materials} material{} \
+                             (indices start at 0); use a material of `materials`, or `All`",
+                            if n_materials == 1 { "is" } else { "are" },
+                            if n_materials == 1 { "" } else { "s" }
+                        ),
+                    ));
+                }
+            }
+        }
+        require_positive(&format!("{prefix}.bond_modulus_pa"), self.bond_modulus_pa)?;
+        require_positive(
+            &format!("{prefix}.bond_stiffness_ratio"),
+            self.bond_stiffness_ratio,
+        )?;
+        require_non_negative(
+            &format!("{prefix}.tensile_strength_pa"),
+            self.tensile_strength_pa,
+        )?;
+        require_non_negative(&format!("{prefix}.cohesion_pa"), self.cohesion_pa)?;
+        let phi = self.friction_angle_deg;
+        if !(phi.is_finite() && (0.0..90.0).contains(&phi)) {
+            return Err(GtmError::invalid(
+                format!("{prefix}.friction_angle_deg"),
+                phi,
+                "must lie in [0, 90) degrees",
+            ));
+        }
+        match self.law {
+            BondLawSpec::FlatJoint {
+                radial_elements,
+                circumferential_elements,
+                radius_multiplier,
+                friction,
+            } => {
+                let p = format!("{prefix}.law");
+                for (name, n) in [
+                    ("radial_elements", radial_elements),
+                    ("circumferential_elements", circumferential_elements),
+                ] {
+                    if n == 0 {
+                        return Err(GtmError::invalid(
+                            format!("{p}.{name}"),
+                            0,
+                            "a flat joint needs at least 1 element in each direction",
+                        ));
+                    }
+                }
+                if radial_elements as u32 * circumferential_elements as u32 > u16::MAX as u32 {
+                    return Err(GtmError::invalid(
+                        format!("{p}.circumferential_elements"),
+                        circumferential_elements,
+                        format!(
+                            "radial_elements × circumferential_elements must not exceed {} \
+                             (radial_elements = {radial_elements})",
+                            u16::MAX
+                        ),
+                    ));
+                }
+                require_positive(&format!("{p}.radius_multiplier"), radius_multiplier)?;
+                require_non_negative(&format!("{p}.friction"), friction)?;
+            }
+            BondLawSpec::ParallelBond {
+                radius_multiplier,
+                moment_factor,
+            } => {
+                let p = format!("{prefix}.law");
+                require_positive(&format!("{p}.radius_multiplier"), radius_multiplier)?;
+                if !(moment_factor.is_finite() && (0.0..=1.0).contains(&moment_factor)) {
+                    return Err(GtmError::invalid(
+                        format!("{p}.moment_factor"),
+                        moment_factor,
+                        "must lie in [0, 1] (0: the bond carries no moment in its strength, 1: \
+                         the full moments)",
+                    ));
+                }
+            }
+        }
+        match self.installation_gap {
+            InstallationGap::Absolute { gap_m } => {
+                require_finite(&format!("{prefix}.installation_gap.gap_m"), gap_m)
+            }
+            InstallationGap::MinRadiusRatio { ratio } => {
+                require_finite(&format!("{prefix}.installation_gap.ratio"), ratio)
+            }
+        }
+    }
+
+    /// The bond of a contact of radii `ri`, `rj` whose linear part (from its materials) is
+    /// `linear`.
+    ///
+    /// # Errors
+    /// Those of the flat-joint and parallel-bond constructors (not reached by a validated rule).
+    pub fn bond(&self, ri: Real, rj: Real, linear: LinearParams) -> Result<BondChoice> {
+        let strength = BondStrength::new(
+            self.tensile_strength_pa,
+            self.cohesion_pa,
+            self.friction_angle_deg.to_radians(),
+        )?;
+        Ok(match self.law {
+            BondLawSpec::FlatJoint {
+                radial_elements,
+                circumferential_elements,
+                radius_multiplier,
+                friction,
+            } => BondChoice::FlatJoint(FlatJointParams::ball_ball(
+                self.bond_modulus_pa,
+                self.bond_stiffness_ratio,
+                ri,
+                rj,
+                radius_multiplier,
+                friction,
+                strength,
+                radial_elements,
+                circumferential_elements,
+                Microstructure::Bonded,
+            )?),
+            BondLawSpec::ParallelBond {
+                radius_multiplier,
+                moment_factor,
+            } => BondChoice::ParallelBond(ParallelBondParams::ball_ball(
+                linear,
+                self.bond_modulus_pa,
+                self.bond_stiffness_ratio,
+                ri,
+                rj,
+                radius_multiplier,
+                moment_factor,
+                strength,
+            )?),
+        })
+    }
+}
+
+/// The index of the bond rule of a contact between materials `a` and `b`: the `Pair` rule of
+/// the two, else the `All` rule, else none.
+pub fn bond_rule_of(bonds: &[BondSpec], a: usize, b: usize) -> Option<usize> {
+    let (a, b) = (a.min(b), a.max(b));
+    bonds
+        .iter()
+        .position(
+            |r| matches!(r.materials, MaterialPair::Pair(x, y) if (x.min(y), x.max(y)) == (a, b)),
+        )
+        .or_else(|| bonds.iter().position(|r| r.materials == MaterialPair::All))
 }
 
 /// Where the particles come from.
@@ -123,11 +416,13 @@ pub enum Particles {
         initial_solid_fraction: Real,
     },
     /// Spheres read from a particle CSV file (`x,y,z,r` in metres, see
-    /// [`crate::particles_csv`]); the density comes from the material.
+    /// [`crate::particles_csv`]); the density comes from the material. A further column
+    /// `material` (a 0-based index into `materials`) gives each particle its own material;
+    /// without it every particle has `material`.
     Csv {
         /// Path of the CSV file, relative to the scene file's directory unless absolute.
         path: PathBuf,
-        /// Material index (0-based) of every particle.
+        /// Material index (0-based) of every particle (when the file has no `material` column).
         #[serde(default)]
         material: usize,
     },
@@ -679,6 +974,27 @@ impl Scene {
                 require_positive(&format!("{p}.stress_area_m2"), a)?;
             }
         }
+        for (k, b) in self.bonds.iter().enumerate() {
+            let p = format!("bonds[{k}]");
+            b.validate(&p, nm)?;
+            let norm = |m: MaterialPair| match m {
+                MaterialPair::Pair(a, b) => MaterialPair::Pair(a.min(b), a.max(b)),
+                all => all,
+            };
+            if let Some(j) = self.bonds[..k]
+                .iter()
+                .position(|o| norm(o.materials) == norm(b.materials))
+            {
+                return Err(GtmError::invalid(
+                    format!("{p}.materials"),
+                    format!("{:?}", b.materials),
+                    format!(
+                        "bonds[{j}] already has these materials; give each material pair (and \
+                         `All`) at most one rule"
+                    ),
+                ));
+            }
+        }
         let r = &self.run;
         if r.steps == 0 {
             return Err(GtmError::invalid("run.steps", 0, "must be at least 1"));
@@ -777,7 +1093,7 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         }
         Particles::Csv { path, material } => {
             let p = resolve_path(scene_dir, path);
-            let spheres = read_packing_csv(&p)?;
+            let (spheres, column) = read_packing_csv_with(&p, "material")?;
             if spheres.is_empty() {
                 return Err(GtmError::invalid(
                     "particles.path",
@@ -785,9 +1101,26 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
                     "the particle file has no particles (only a header)",
                 ));
             }
-            let rho = scene.materials[*material].density_kg_m3;
-            for (x, r) in spheres {
-                store.push(x, r, rho, *material as u32)?;
+            let nm = scene.materials.len();
+            let materials: Vec<usize> = match column {
+                None => vec![*material; spheres.len()],
+                Some(values) => values
+                    .iter()
+                    .map(|(line, v)| match v.parse::<usize>() {
+                        Ok(m) if m < nm => Ok(m),
+                        _ => Err(GtmError::Parse {
+                            file: p.display().to_string(),
+                            line: *line,
+                            message: format!(
+                                "column `material`: `{v}` is no material index of the scene \
+                                 (0-based, below {nm})"
+                            ),
+                        }),
+                    })
+                    .collect::<Result<_>>()?,
+            };
+            for ((x, r), m) in spheres.into_iter().zip(materials) {
+                store.push(x, r, scene.materials[m].density_kg_m3, m as u32)?;
             }
         }
     }
@@ -813,17 +1146,23 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
             wall
         })
         .collect();
-    let sim = Simulation::new(
+    let mut sim = Simulation::new(
         store,
         scene.materials.clone(),
         walls,
         scene.run.settings.to_sim(),
     )?;
-    // A servo needs the stress it controls: an automatic area of 0 leaves it blind.
+    install_scene_bonds(scene, &mut sim)?;
+    // A servo needs the stress it controls, and a moving wall (a loading platen) is there to
+    // measure one: an automatic area of 0 leaves them blind.
     let specs = scene.wall_specs();
     for (k, w) in sim.walls.iter().enumerate() {
-        let servo = matches!(w.motion, WallMotion::Servo { .. });
-        if servo
+        let loading = match w.motion {
+            WallMotion::Servo { .. } => true,
+            WallMotion::Velocity { velocity_m_s } => velocity_m_s != Vec3::ZERO,
+            _ => false,
+        };
+        if loading
             && w.area == WallArea::Auto
             && w.current_area.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
         {
@@ -837,9 +1176,9 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
             return Err(GtmError::invalid(
                 field,
                 format!("{} (automatic area {} m²)", specs[k].name, w.current_area),
-                "the servo wall's stress area cannot be determined from the other walls (an \
-                 automatic area needs the opposing plane pairs across it, or a cylinder wall); \
-                 give `stress_area_m2`",
+                "the stress area of this servo or moving wall cannot be determined from the \
+                 other walls (an automatic area needs the opposing plane pairs across it, or a \
+                 cylinder wall); give `stress_area_m2` (e.g. the specimen's cross-section)",
             ));
         }
     }
@@ -852,6 +1191,67 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         ));
     }
     Ok(sim)
+}
+
+/// Install the scene's bonds ([`Scene::bonds`], [`BondSpec`]) on `sim`, built from the scene
+/// and not stepped yet. Returns the parallel bonds and flat joints installed.
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `bonds[k].installation_gap` when a rule's gap exceeds the
+/// Verlet skin (contacts farther apart are not seen; raise `run.settings.skin_m`), and the errors
+/// of the bond constructors and of [`Simulation::install_bonds`].
+pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<(usize, usize)> {
+    if scene.bonds.is_empty() {
+        return Ok((0, 0));
+    }
+    let r_max = sim.particles.radius.iter().copied().fold(0.0, Real::max);
+    let mut widest: Real = Real::NEG_INFINITY;
+    for (k, b) in scene.bonds.iter().enumerate() {
+        let g = b.installation_gap.gap_for(r_max, r_max);
+        if g > sim.skin() {
+            return Err(GtmError::invalid(
+                format!("bonds[{k}].installation_gap"),
+                format!("{:?} ({g:e} m)", b.installation_gap),
+                format!(
+                    "exceeds the Verlet skin {:e} m, beyond which contacts are not seen; raise \
+                     `run.settings.skin_m` or lower the gap",
+                    sim.skin()
+                ),
+            ));
+        }
+        widest = widest.max(g);
+    }
+    let p = sim.particles.clone();
+    let mut err: Option<GtmError> = None;
+    let counts = sim.install_bonds(widest, |c| {
+        let (ri, rj) = (p.radius[c.i], p.radius[c.j]);
+        let k = bond_rule_of(
+            &scene.bonds,
+            p.material[c.i] as usize,
+            p.material[c.j] as usize,
+        )?;
+        let rule = &scene.bonds[k];
+        if c.gap > rule.installation_gap.gap_for(ri, rj) {
+            return None;
+        }
+        match rule.bond(ri, rj, c.linear) {
+            Ok(b) => Some((b, k as u32)),
+            Err(e) => {
+                err.get_or_insert_with(|| {
+                    GtmError::invalid(
+                        format!("bonds[{k}]"),
+                        format!("the contact of particles {} and {}", c.i, c.j),
+                        e.to_string(),
+                    )
+                });
+                None
+            }
+        }
+    })?;
+    match err {
+        Some(e) => Err(e),
+        None => Ok(counts),
+    }
 }
 
 #[cfg(test)]
@@ -1158,6 +1558,236 @@ mod tests {
         let e = build_simulation(&s, t.path()).unwrap_err();
         assert!(matches!(e, GtmError::Io { .. }), "{e:?}");
         assert!(e.to_string().contains("missing.csv"), "{e}");
+    }
+
+    /// A flat-joint rule for `materials` with the tensile strength `t` \[Pa\].
+    fn fj_rule(materials: &str, t: &str) -> String {
+        format!(
+            "(materials: {materials}, law: FlatJoint(radial_elements: 1, \
+             circumferential_elements: 3, radius_multiplier: 1.0, friction: 0.5), \
+             bond_modulus_pa: 1.0e8, bond_stiffness_ratio: 1.5, tensile_strength_pa: {t}, \
+             cohesion_pa: 2.0e6, friction_angle_deg: 30.0)"
+        )
+    }
+
+    const PB_RULE: &str = "(materials: Pair(1, 0), law: ParallelBond(radius_multiplier: 0.8, \
+        moment_factor: 0.5), bond_modulus_pa: 2.0e8, bond_stiffness_ratio: 2.0, \
+        tensile_strength_pa: 3.0e6, cohesion_pa: 4.0e6, friction_angle_deg: 20.0, \
+        installation_gap: Absolute(gap_m: 1.0e-6))";
+
+    /// The base scene on `particles` with two materials and the given bond rules.
+    fn bonded(particles: &str, rules: &[String]) -> String {
+        scene_text(particles, "", "")
+            .replace(
+                "friction: 0.3)],",
+                "friction: 0.3), (name: \"n\", density_kg_m3: 3000.0, effective_modulus_pa: \
+                 2.0e8, stiffness_ratio: 1.5, friction: 0.4)],",
+            )
+            .replace(
+                "    run: (",
+                &format!("    bonds: [{}],\n    run: (", rules.join(", ")),
+            )
+    }
+
+    /// A row of six touching spheres along x (overlap 1 µm), materials 0 0 0 1 1 1.
+    fn row_csv(dir: &Path) {
+        let mut text = String::from("x,y,z,r,material\n");
+        for k in 0..6 {
+            text.push_str(&format!(
+                "{:e},2e-3,2e-3,2.5e-4,{}\n",
+                5e-4 + k as f64 * 4.99e-4,
+                k / 3
+            ));
+        }
+        std::fs::write(dir.join("row.csv"), text).unwrap();
+    }
+
+    #[test]
+    fn bonds_are_installed_per_material_pair() {
+        let t = TempDir::new("scene_bonds");
+        row_csv(t.path());
+        let csv = "Csv(path: \"row.csv\")";
+        // Flat joints for every pair, a parallel bond for the 0-1 pair.
+        let text = bonded(csv, &[fj_rule("All", "1.0e6"), PB_RULE.to_string()]);
+        let s = parse_scene(&text, "b.ron").unwrap();
+        let sim = build_simulation(&s, t.path()).unwrap();
+        assert_eq!(sim.particles.material, vec![0, 0, 0, 1, 1, 1]);
+        assert!((sim.particles.density(4) - 3000.0).abs() < 1e-9);
+        // Five contacts: 0-1, 1-2 and 3-4, 4-5 inside the materials, 2-3 between them.
+        assert_eq!(sim.flat_joints().len(), 4);
+        assert_eq!(sim.parallel_bonds().len(), 1);
+        assert_eq!(sim.parallel_bonds().pairs[0], [2, 3]);
+        assert_eq!(sim.parallel_bonds().tag, vec![1]);
+        assert!(sim.flat_joints().tag.iter().all(|&t| t == 0));
+        let pb = &sim.parallel_bonds().params[0];
+        assert!((pb.moment_factor - 0.5).abs() < 1e-15);
+        assert!((pb.radius - 0.8 * 2.5e-4).abs() < 1e-15);
+        assert!((pb.kn - 2.0e8 / 5e-4).abs() < 1e-3);
+        assert!((pb.strength.tensile - 3.0e6).abs() < 1e-9);
+        let fj = &sim.flat_joints().params[0];
+        assert!((fj.kn - 1.0e8 / 5e-4).abs() < 1e-3);
+        assert!((fj.strength.tensile - 1.0e6).abs() < 1e-9);
+        // Only a rule for one pair: the other contacts stay frictional.
+        let text = bonded(csv, &[PB_RULE.to_string()]);
+        let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
+        assert_eq!(
+            (sim.parallel_bonds().len(), sim.flat_joints().len()),
+            (1, 0)
+        );
+        // The bonds run, and the resolved scene (run.ron) builds the same bonds.
+        let mut sim = sim;
+        for _ in 0..5 {
+            sim.step().unwrap();
+        }
+        let r = parse_scene(&text, "b.ron").unwrap().resolved(t.path());
+        let back = ron::ser::to_string_pretty(&r, ron::ser::PrettyConfig::default()).unwrap();
+        let again = build_simulation(&parse_scene(&back, "run.ron").unwrap(), t.path()).unwrap();
+        assert_eq!(again.parallel_bonds().pairs, vec![[2, 3]]);
+        // A gap of 0.5 % of the radius bonds the touching contacts, a negative gap none.
+        let gapped = |g: &str| {
+            let rule = fj_rule("All", "1.0e6").replace(
+                "friction_angle_deg: 30.0)",
+                &format!("friction_angle_deg: 30.0, installation_gap: {g})"),
+            );
+            let text = bonded(csv, &[rule]);
+            let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
+            sim.flat_joints().len()
+        };
+        assert_eq!(gapped("MinRadiusRatio(ratio: 0.005)"), 5);
+        assert_eq!(gapped("Absolute(gap_m: -2.0e-6)"), 0);
+    }
+
+    #[test]
+    fn bad_bonds_name_the_field_and_value() {
+        let t = TempDir::new("scene_bad_bonds");
+        row_csv(t.path());
+        let csv = "Csv(path: \"row.csv\")";
+        let cases: Vec<(String, &str, &str)> = vec![
+            (
+                bonded(GEN, &[fj_rule("All", "-3.0e6")]),
+                "bonds[0].tensile_strength_pa",
+                "-3000000",
+            ),
+            (
+                bonded(GEN, &[fj_rule("All", "1e6"), fj_rule("Pair(0, 2)", "1e6")]),
+                "bonds[1].materials",
+                "Pair(0, 2)",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[fj_rule("Pair(1, 0)", "1e6"), fj_rule("Pair(0, 1)", "1e6")],
+                ),
+                "bonds[1].materials",
+                "Pair(0, 1)",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[fj_rule("All", "1e6").replace("radial_elements: 1", "radial_elements: 0")],
+                ),
+                "bonds[0].law.radial_elements",
+                "0",
+            ),
+            (
+                bonded(GEN, &[fj_rule("All", "1e6").replace("30.0", "90.0")]),
+                "bonds[0].friction_angle_deg",
+                "90",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[PB_RULE.replace("moment_factor: 0.5", "moment_factor: 1.5")],
+                ),
+                "bonds[0].law.moment_factor",
+                "1.5",
+            ),
+            (
+                bonded(
+                    GEN,
+                    &[PB_RULE.replace("bond_modulus_pa: 2.0e8", "bond_modulus_pa: 0.0")],
+                ),
+                "bonds[0].bond_modulus_pa",
+                "0",
+            ),
+        ];
+        for (text, field, value) in cases {
+            let e = err(&text);
+            match &e {
+                GtmError::InvalidInput {
+                    field: f, value: v, ..
+                } => {
+                    assert_eq!(f, field, "{e}");
+                    assert!(v.contains(value), "{e}");
+                }
+                other => panic!("{field}: expected InvalidInput, got {other:?}"),
+            }
+        }
+        // A gap beyond the Verlet skin is refused when the simulation is built.
+        let rule = PB_RULE.replace("Absolute(gap_m: 1.0e-6)", "Absolute(gap_m: 1.0e-3)");
+        let s = parse_scene(&bonded(csv, &[rule]), "b.ron").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(
+            m.contains("bonds[0].installation_gap") && m.contains("skin"),
+            "{m}"
+        );
+        // A material column naming no material names the file and line.
+        std::fs::write(
+            t.path().join("bad.csv"),
+            "x,y,z,r,material\n0,0,0,1e-4,0\n1e-3,0,0,1e-4,2\n",
+        )
+        .unwrap();
+        let s = parse_scene(&bonded("Csv(path: \"bad.csv\")", &[]), "b.ron").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(m.contains("bad.csv:3:") && m.contains("material"), "{m}");
+    }
+
+    #[test]
+    fn a_moving_platen_without_a_stress_area_is_an_error() {
+        let t = TempDir::new("scene_moving");
+        row_csv(t.path());
+        let platen = |area: &str| {
+            format!(
+                r#"Scene(name: "p", seed: 1,
+    materials: [(name: "m", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3),
+                (name: "n", density_kg_m3: 2650.0, effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.3)],
+    particles: Csv(path: "row.csv"),
+    walls: [(name: "top", shape: Plane(point_m: (0, 0, 0.00225), inward_normal: (0, 0, -1)),
+         effective_modulus_pa: 1.0e8, stiffness_ratio: 1.5, friction: 0.0,
+         motion: Velocity(velocity_m_s: (0, 0, -0.01)){area})],
+    run: (steps: 10),
+)"#
+            )
+        };
+        let s = parse_scene(&platen(""), "p.ron").unwrap();
+        let m = build_simulation(&s, t.path()).unwrap_err().to_string();
+        assert!(
+            m.contains("walls[0].stress_area_m2") && m.contains("top"),
+            "{m}"
+        );
+        let s = parse_scene(&platen(", stress_area_m2: 1e-6"), "p.ron").unwrap();
+        assert!(build_simulation(&s, t.path()).is_ok());
+    }
+
+    #[test]
+    fn the_example_bonded_scene_parses_and_installs_its_bonds() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenes/bonded_cylinder.ron");
+        let s = load_scene(&path).unwrap();
+        assert_eq!(s.bonds.len(), 1);
+        let sim = build_simulation(&s, path.parent().unwrap()).unwrap();
+        assert_eq!(sim.particles.len(), 1865);
+        assert_eq!(sim.parallel_bonds().len(), 0);
+        // Every contact of the packing within 0.5 % of the smaller radius.
+        assert!(
+            sim.flat_joints().len() > 5000,
+            "{}",
+            sim.flat_joints().len()
+        );
+        assert!(sim
+            .walls
+            .iter()
+            .all(|w| w.area == WallArea::Fixed(1.9634954e-5)));
     }
 
     #[test]
