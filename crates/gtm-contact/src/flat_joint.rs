@@ -1096,6 +1096,7 @@ impl FlatJoint {
         let mut twist = 0.0;
         let mut bend = Vec2::ZERO;
         let mut slip_work = 0.0;
+        let mut break_work = 0.0;
         let mut any_bonded = false;
         for (idx, (u, el)) in p.layout.unit.iter().zip(s.elements.iter_mut()).enumerate() {
             let x = u.centroid * sc.r;
@@ -1106,7 +1107,10 @@ impl FlatJoint {
             let fs_old = el.shear_force;
             el.shear_force -= du * ksa;
             el.slipping = false;
-            let (mut fne, mut mbe, region) = element_load(p, u, &sc, was_bonded, q0, qv);
+            let (mut fne, mut mbe, mut region) = element_load(p, u, &sc, was_bonded, q0, qv);
+            // A break: the element's trial energy and normal force, moment and shear force
+            // (bonded over the whole step), for its share of the energy balance below.
+            let mut broke = None;
             if was_bonded {
                 let sigma = -fne / area;
                 // τ > τc with τ = |F_s|/A, decided without a square root: τc < 0, or
@@ -1120,6 +1124,7 @@ impl FlatJoint {
                         .then_some((BreakMode::Shear, tau_c))
                 };
                 if let Some((mode, strength)) = failure {
+                    let energy = element_energy(p, area, &region, q0, qv, el.shear_force);
                     events.push(BreakEvent {
                         mode,
                         element: idx as u16,
@@ -1128,14 +1133,15 @@ impl FlatJoint {
                         sigma,
                         tau: el.shear_force.length() / area,
                         strength,
-                        energy: element_energy(p, area, &region, q0, qv, el.shear_force),
+                        energy,
                     });
+                    broke = Some((energy, fne, mbe, el.shear_force));
                     el.bond = BondState::broken(mode);
                     if mode == BreakMode::Shear {
                         // PFC 7, M_r = 0: the shear stress drops to zero.
                         el.shear_force = Vec2::ZERO;
                     }
-                    (fne, mbe, _) = element_load(p, u, &sc, false, q0, qv);
+                    (fne, mbe, region) = element_load(p, u, &sc, false, q0, qv);
                 }
             }
             if el.bond.is_bonded() {
@@ -1155,6 +1161,15 @@ impl FlatJoint {
                     }
                 }
             }
+            if let Some((u_trial, fn_trial, mb_trial, fs_trial)) = broke {
+                // U_trial − U_after + ½ (F_trial − F_after)·Δx: the element's energy drop at
+                // the break, its shear reset and its first friction limit included.
+                let u_after = element_energy(p, area, &region, q0, qv, el.shear_force);
+                let work = (fn_trial - fne) * k.dn
+                    + (mb_trial - mbe).dot(k.dbend)
+                    + (fs_trial - el.shear_force).dot(du);
+                break_work += u_trial - u_after + 0.5 * work;
+            }
             f_n += fne;
             f_s += el.shear_force;
             twist += x.perp_dot(el.shear_force);
@@ -1167,6 +1182,7 @@ impl FlatJoint {
             moment: f.to_global(twist, bend),
             slip_work,
             dashpot_work: 0.0,
+            break_work,
             active: any_bonded || closed,
         }
     }
@@ -1231,6 +1247,7 @@ impl FlatJoint {
             moment: f.to_global(twist, bend),
             slip_work: 0.0,
             dashpot_work: 0.0,
+            break_work: 0.0,
             active: true,
         })
     }
@@ -2184,6 +2201,109 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Power of a law's output over a step's relative motion: `F·Δu + M·Δθ` (global).
+    fn work(out: &LawOutput, k: &RelativeMotion) -> Real {
+        let f = frame();
+        out.force.dot(f.to_global(k.dn, k.ds)) + out.moment.dot(f.to_global(k.dtwist, k.dbend))
+    }
+
+    /// Drives a joint through `path` and checks the energy identity of one contact under
+    /// leapfrog at every step, `U^{n−1} − U^n − ½ (F^{n−1} + F^n)·Δx^n = slip + break_work`
+    /// (docs/energy.md), to rounding. Returns, over the steps with a break, the largest
+    /// error of the old booking (the broken elements' strain energy `BreakEvent::energy` in
+    /// place of `break_work`) relative to that energy, and the breaks.
+    fn energy_identity(p: &FlatJointParams, path: &[RelativeMotion]) -> (Real, Vec<BreakEvent>) {
+        let mut s = FlatJointState::install(p);
+        let mut ev = Vec::new();
+        let (mut u_prev, mut out_prev) = (0.0, LawOutput::default());
+        let mut old_error: Real = 0.0;
+        for (n, k) in path.iter().enumerate() {
+            let before = ev.len();
+            let out = step(p, &mut s, *k, &mut ev);
+            let u = FlatJoint::energy(p, &s);
+            let w = 0.5 * (work(&out_prev, k) + work(&out, k));
+            let dissipated = u_prev - u - w;
+            let booked = out.slip_work + out.break_work;
+            let scale = u_prev.max(u).max(w.abs());
+            assert!(
+                (dissipated - booked).abs() <= 1e-10 * scale,
+                "step {n}: dissipated {dissipated:e}, booked {booked:e} (slip {:e}, break {:e})",
+                out.slip_work,
+                out.break_work
+            );
+            if ev.len() > before {
+                let released: Real = ev[before..].iter().map(|e| e.energy).sum();
+                assert!(out.break_work > 0.0, "step {n}");
+                let old = out.slip_work + released;
+                old_error = old_error.max((old - dissipated).abs() / released);
+            } else {
+                assert_eq!(out.break_work, 0.0, "step {n}");
+            }
+            (u_prev, out_prev) = (u, out);
+        }
+        (old_error, ev)
+    }
+
+    /// Shear with twist and bending under compression breaks the elements of `1 × 3` and
+    /// `2 × 4` joints one after another in shear (a partly broken interface; the shear force
+    /// drops to zero, the normal force stays, friction then slips): at every step, bonded,
+    /// breaking or slipping, the joint's energy drop equals its booked dissipation. The old
+    /// booking (the elements' whole strain energy at the break) is off by far more.
+    #[test]
+    fn breaks_in_shear_book_the_exact_energy_drop() {
+        for (nr, nal) in [(1, 3), (2, 4)] {
+            let p = params(
+                nr,
+                nal,
+                BondStrength::new(5e6, 12e6, 0.5).unwrap(),
+                Microstructure::Bonded,
+            );
+            let gap = 10e6 / p.kn;
+            let mut path = vec![dn(-gap)];
+            // Large increments (about a tenth of the strength a step) make the half-step term
+            // of the break large.
+            let du = 1.5e6 / p.ks;
+            for k in 0..40 {
+                let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+                path.push(RelativeMotion {
+                    dn: 0.0,
+                    ds: Vec2::new(-0.8, 0.6) * du,
+                    dtwist: 0.4 * du / p.radius(),
+                    dbend: Vec2::new(1.0, -0.5) * (0.02 * sign * gap / p.radius()),
+                });
+            }
+            let (old_error, ev) = energy_identity(&p, &path);
+            assert_eq!(ev.len(), p.element_count(), "{nr} x {nal}: all broke");
+            assert!(ev.iter().all(|e| e.mode == BreakMode::Shear));
+            assert!(
+                old_error > 0.05,
+                "{nr} x {nal}: old booking error {old_error}"
+            );
+        }
+    }
+
+    /// An opening with a shear force on the joint breaks every element in tension at once; the
+    /// interface is then open and carries nothing: the break books the trial energy and the
+    /// half-step work of the trial forces, nothing more.
+    #[test]
+    fn breaks_in_tension_book_the_exact_energy_drop() {
+        let p = params(
+            1,
+            3,
+            BondStrength::new(5e6, 50e6, 0.5).unwrap(),
+            Microstructure::Bonded,
+        );
+        let mut path = vec![RelativeMotion {
+            ds: Vec2::new(0.3, 0.7) * (5e6 / p.ks),
+            ..Default::default()
+        }];
+        path.extend((0..6).map(|_| dn(1.2e6 / p.kn)));
+        let (old_error, ev) = energy_identity(&p, &path);
+        assert_eq!(ev.len(), 3);
+        assert!(ev.iter().all(|e| e.mode == BreakMode::Tension));
+        assert!(old_error > 0.01, "old booking error {old_error}");
     }
 
     /// A joint about to break leaves the fast path untouched (`None`, no state change), so the

@@ -199,6 +199,7 @@ impl Linear {
             moment: gtm_core::Vec3::ZERO,
             slip_work,
             dashpot_work,
+            break_work: 0.0,
             active: true,
         }
     }

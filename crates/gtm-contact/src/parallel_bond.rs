@@ -341,6 +341,17 @@ impl ParallelBondState {
             + self.twist_moment * self.twist_moment / (2.0 * p.ks * j)
             + self.bend_moment.length_squared() / (2.0 * p.kn * i)
     }
+
+    /// `F̄·Δx = F̄n Δδn + F̄s·Δu_s + M̄t Δθ_t + M̄b·Δθ_b` \[J\]: the bond's force and couple on
+    /// piece 2 times the step's relative motion of piece 2 (the work the bond would deliver to
+    /// the pieces over a step at this force).
+    #[inline]
+    pub fn bond_work(&self, k: &RelativeMotion) -> Real {
+        self.normal_force * k.dn
+            + self.shear_force.dot(k.ds)
+            + self.twist_moment * k.dtwist
+            + self.bend_moment.dot(k.dbend)
+    }
 }
 
 /// The linear parallel-bond law.
@@ -380,6 +391,7 @@ impl ParallelBond {
         };
         if let Some((mode, strength)) = failure {
             // Step 6: one event, then a plain linear contact.
+            let energy = s.bond_energy(p);
             events.push(BreakEvent {
                 mode,
                 element: 0,
@@ -388,8 +400,11 @@ impl ParallelBond {
                 sigma,
                 tau,
                 strength,
-                energy: s.bond_energy(p),
+                energy,
             });
+            // The bond's share of the step's energy balance: its trial energy and the half-step
+            // work of the trial force it no longer delivers (docs/energy.md, "A break").
+            out.break_work = energy + 0.5 * s.bond_work(k);
             s.normal_force = 0.0;
             s.shear_force = Vec2::ZERO;
             s.twist_moment = 0.0;
@@ -516,6 +531,49 @@ mod tests {
         ev: &mut Vec<BreakEvent>,
     ) -> LawOutput {
         ParallelBond::update(p, &geom(gap), &k, 1e-7, s, ev)
+    }
+
+    /// A bond pulled open while sheared, twisted and bent in large steps (its linear part
+    /// apart) breaks; at every step the contact's energy identity under leapfrog,
+    /// `U^{n−1} − U^n − ½ (F^{n−1} + F^n)·Δx^n = break_work`, holds to rounding, while the
+    /// old booking (the bond energy `BreakEvent::energy` alone) misses the half-step work.
+    #[test]
+    fn a_break_books_the_exact_energy_drop() {
+        let p = params(0.5, BondStrength::new(20e6, 40e6, 0.5).unwrap());
+        let mut s = ParallelBondState::bonded(LinearState::default());
+        let f = frame();
+        let work = |o: &LawOutput, k: &RelativeMotion| {
+            o.force.dot(f.to_global(k.dn, k.ds)) + o.moment.dot(f.to_global(k.dtwist, k.dbend))
+        };
+        let k = RelativeMotion {
+            dn: 2e6 / p.kn,
+            ds: Vec2::new(0.5, -0.2) * (2e6 / p.ks),
+            dtwist: 1e6 * p.radius / (p.ks * p.polar_inertia()) * p.area(),
+            dbend: Vec2::new(0.1, 0.3) * (1e6 * p.radius / (p.kn * p.inertia()) * p.area()),
+        };
+        let mut ev = Vec::new();
+        let (mut u_prev, mut out_prev) = (0.0, LawOutput::default());
+        let mut n = 0;
+        while s.bond.is_bonded() {
+            let out = step(&p, &mut s, 1e-6, k, &mut ev);
+            let u = ParallelBond::strain_energy(&p, &s);
+            let dissipated = u_prev - u - 0.5 * (work(&out_prev, &k) + work(&out, &k));
+            assert!(
+                (dissipated - out.break_work).abs() <= 1e-10 * u_prev.max(u),
+                "step {n}: dissipated {dissipated:e}, booked {:e}",
+                out.break_work
+            );
+            (u_prev, out_prev) = (u, out);
+            n += 1;
+            assert!(n < 100, "the bond must break");
+        }
+        assert_eq!(ev.len(), 1);
+        let e = ev[0].energy;
+        let half_step = out_prev.break_work - e;
+        assert!(
+            half_step.abs() > 0.05 * e,
+            "half-step work {half_step:e} of {e:e}"
+        );
     }
 
     #[test]

@@ -242,6 +242,15 @@ pub struct LawOutput {
     pub slip_work: Real,
     /// Energy dissipated by the contact dashpots during this step \[J\] (≥ 0).
     pub dashpot_work: Real,
+    /// Energy dissipated by the bond (or flat-joint element) breaks of this step \[J\]: for
+    /// each bond or element that broke, `U_trial − U_after + ½ (F_trial − F_after)·Δx`, with
+    /// `U_trial`, `F_trial` its strain energy and generalized force (force and moments, as
+    /// delivered to piece 2) had it stayed intact over the step, `U_after`, `F_after` those it
+    /// carries after the break (its closed, frictional part), and `Δx` the step's relative
+    /// motion (`Δδn`, `Δu_s`, `Δθ_t`, `Δθ_b`). The second term is the leapfrog half-step work
+    /// of the force jump (docs/energy.md); the sum is the exact drop of the conserved energy of
+    /// the scheme that the break causes. 0 without a break.
+    pub break_work: Real,
     /// Whether the contact carries load this step (counts as a contact).
     pub active: bool,
 }

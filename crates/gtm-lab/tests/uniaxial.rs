@@ -1,7 +1,8 @@
 //! The uniaxial and direct-tension protocols on a small flat-jointed cylinder (about 700 spheres):
-//! each loads, peaks, stops after the peak, and its analysis is consistent. Runs in seconds.
+//! each loads, peaks, stops after the peak, and its analysis is consistent; and the energy balance
+//! through fracture (issue 16; docs/energy.md, "A break"). Runs in seconds.
 
-use gtm_contact::BondStrength;
+use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
 use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
@@ -15,7 +16,7 @@ use gtm_lab::{
 };
 use gtm_lab::{StressBasis, UniaxialRun, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{SimSettings, Simulation};
+use gtm_sim::{BondChoice, SimSettings, Simulation};
 
 const MM: f64 = 1e-3;
 
@@ -89,7 +90,12 @@ fn disc_about_z() -> Simulation {
     }))
 }
 
-fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation {
+/// The spheres as a simulation of these tests, nothing bonded: one material (E* 20 GPa,
+/// κ* 1.5, μ 0.5), local damping 0.7, the crack log on, the energy ledger as `track_energy`.
+fn unbonded<'a>(
+    spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>,
+    track_energy: bool,
+) -> Simulation {
     let mut p = ParticleStore::new();
     for (x, r) in spheres {
         p.push(*x, *r, 2650.0, 0).unwrap();
@@ -106,11 +112,23 @@ fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation 
     let settings = SimSettings {
         local_damping: 0.7,
         record_cracks: true,
+        track_energy,
         ..Default::default()
     };
-    let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-    let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
-    sim.install_uniform_flat_joints(0.05 * 0.3 * MM, 20e9, 1.5, 0.5, strength)
+    Simulation::new(p, vec![mat], vec![], settings).unwrap()
+}
+
+/// The bond strength of these tests: σc 10 MPa, c 30 MPa, φ 30°.
+fn strength() -> BondStrength {
+    BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap()
+}
+
+/// Pairs closer than this are bonded \[m\].
+const INSTALLATION_GAP: f64 = 0.05 * 0.3 * MM;
+
+fn bonded<'a>(spheres: impl Iterator<Item = (&'a Vec3, &'a f64)>) -> Simulation {
+    let mut sim = unbonded(spheres, false);
+    sim.install_uniform_flat_joints(INSTALLATION_GAP, 20e9, 1.5, 0.5, strength())
         .unwrap();
     sim
 }
@@ -458,4 +476,88 @@ fn brazilian_disc_about_z_is_loaded_along_x() {
         r.thickness_m / MM,
         r.steps
     );
+}
+
+/// A cylinder of radius 2.5 mm and length 8 mm along z cut out of a relaxed box packing (about
+/// 200 spheres), every pair closer than 0.015 mm bonded: a parallel bond where the spheres do
+/// not overlap, else a `1 × 3` or a `2 × 4` flat joint; local damping 0.7, energy ledger on.
+fn mixed_cylinder() -> Simulation {
+    let size = Vec3::new(5.0, 5.0, 8.0) * MM;
+    let (pos, rad) = relaxed_box_packing(500, size, 0.3 * MM, 0.45 * MM, 7, 40);
+    let axis = Vec3::new(2.5, 2.5, 0.0) * MM;
+    let mut sim = unbonded(
+        pos.iter().zip(&rad).filter(|(x, r)| {
+            let d = **x - axis;
+            (d.x * d.x + d.y * d.y).sqrt() + **r <= 2.5 * MM
+        }),
+        true,
+    );
+    let strength = strength();
+    let radius = sim.particles.radius.clone();
+    sim.install_bonds(INSTALLATION_GAP, |c| {
+        let (r1, r2) = (radius[c.i], radius[c.j]);
+        let fj = |nr, nal| {
+            FlatJointParams::ball_ball(
+                20e9,
+                1.5,
+                r1,
+                r2,
+                1.0,
+                0.5,
+                strength,
+                nr,
+                nal,
+                Microstructure::Bonded,
+            )
+            .map(BondChoice::FlatJoint)
+        };
+        // A parallel bond's linear part would carry the packing's overlap at once (a flat
+        // joint starts stress-free): parallel bonds go on the pairs that do not overlap.
+        let choice = if c.gap >= 0.0 {
+            ParallelBondParams::ball_ball(c.linear, 20e9, 1.5, r1, r2, 1.0, 1.0, strength)
+                .map(BondChoice::ParallelBond)
+        } else if (c.i + c.j) % 2 == 0 {
+            fj(1, 3)
+        } else {
+            fj(2, 4)
+        };
+        Some((choice.unwrap(), 0))
+    })
+    .unwrap();
+    sim
+}
+
+/// Through a uniaxial test to the post-peak stop the balance closes to 1e-4 of `|W| + D`,
+/// through hundreds of breaks (flat-joint elements in tension and shear, parallel bonds). The
+/// old booking of a break (the broken bond's or element's whole strain energy as dissipation,
+/// `BreakEvent::energy`, the `energy_j` of the crack log) leaves the balance open by far more.
+#[test]
+fn the_energy_balance_closes_through_fracture_in_a_uniaxial_test() {
+    let mut sim = mixed_cylinder();
+    let (pb, fj) = (sim.parallel_bonds().len(), sim.flat_joints().len());
+    assert!(
+        pb > 100 && fj > 300,
+        "{pb} parallel bonds, {fj} flat joints"
+    );
+    let u = run_uniaxial(&mut sim, &uniaxial_settings(), |_, _| {}).unwrap();
+    assert_eq!(u.stop, StopReason::PostPeak);
+    let e = sim.energy;
+    let b = sim.breaks;
+    let scale = e.external_work().abs() + e.dissipated();
+    let rel = e.balance_error().abs() / scale;
+    assert!(
+        b.flat_joint_tension > 200 && b.flat_joint_shear > 20 && b.parallel_bond_tension > 20,
+        "{b:?}"
+    );
+    assert!(
+        rel <= 1e-4,
+        "balance {:e} J of |W| + D = {scale:e} J (rel {rel:e})",
+        e.balance_error()
+    );
+    assert!(e.bond_break > 0.0 && e.bond_break < scale);
+    let released: f64 = sim.cracks.iter().map(|c| c.energy_j).sum();
+    let old = e.balance_error() - e.bond_break + released;
+    let old_rel = old.abs() / (scale - e.bond_break + released);
+    eprintln!("balance: rel {rel:e} of |W| + D = {scale:e} J; old booking: rel {old_rel:e}");
+    assert!(old_rel > 1e-3, "old booking: rel {old_rel:e}");
 }

@@ -37,6 +37,10 @@ pub struct BucketSums {
     pub slip: Real,
     /// Energy dissipated by dashpots \[J\].
     pub dashpot: Real,
+    /// Energy dissipated by bond and flat-joint element breaks \[J\] ([`LawOutput::break_work`]).
+    ///
+    /// [`LawOutput::break_work`]: gtm_core::contact::LawOutput::break_work
+    pub bond_break: Real,
     /// Strain energy stored after the update \[J\] (only when energy is tracked).
     pub strain: Real,
     /// Number of active contacts.
@@ -47,6 +51,7 @@ impl BucketSums {
     fn add(mut self, o: BucketSums) -> BucketSums {
         self.slip += o.slip;
         self.dashpot += o.dashpot;
+        self.bond_break += o.bond_break;
         self.strain += o.strain;
         self.active += o.active;
         self
@@ -375,6 +380,7 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                 };
                 sums.slip += lo.slip_work;
                 sums.dashpot += lo.dashpot_work;
+                sums.bond_break += lo.break_work;
                 if lo.active {
                     sums.active += 1;
                 }

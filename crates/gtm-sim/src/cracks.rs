@@ -54,7 +54,9 @@ pub struct CrackRecord {
     pub tau_pa: Real,
     /// The strength that was exceeded \[Pa\].
     pub strength_pa: Real,
-    /// Strain energy released \[J\].
+    /// Strain energy stored in the bond (or element) just before it broke \[J\] (what the
+    /// break dissipates, `EnergyLedger::bond_break`, is this less what the broken element still
+    /// stores, plus the half-step work of the force jump: docs/energy.md).
     pub energy_j: Real,
 }
 

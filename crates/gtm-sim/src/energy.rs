@@ -4,8 +4,8 @@
 //! exactly for linear springs (for one spring: `½ m v_{n+½}² + ½ k x_n x_{n+1}`), where the sum runs
 //! over every body that contact forces act on (particles and walls). With dissipation and external
 //! work the balance reads `H^n − H^0 + D^n − W^n = 0`, with `D` the energy dissipated by slip,
-//! dashpots and local damping and `W` the work of walls, prescribed particles and gravity, all
-//! accumulated after the reference step.
+//! dashpots, local damping and bond breaks and `W` the work of walls, prescribed particles,
+//! gravity and applied forces, all accumulated after the reference step.
 
 use gtm_core::Real;
 use serde::{Deserialize, Serialize};
@@ -32,7 +32,10 @@ pub struct EnergyLedger {
     /// Cumulative work of the applied (external) particle forces.
     #[serde(default)]
     pub applied_work: Real,
-    /// Cumulative strain energy released by bond breaks.
+    /// Cumulative energy dissipated by bond and flat-joint element breaks: per break
+    /// `U_trial − U_after + ½ (F_trial − F_after)·Δx` (docs/energy.md, "A break"; booked from
+    /// [`gtm_core::contact::LawOutput::break_work`]). Not the sum of the crack log's
+    /// `energy_j`, which is each bond's whole strain energy just before it broke.
     pub bond_break: Real,
     /// Current leapfrog correction term.
     pub correction: Real,

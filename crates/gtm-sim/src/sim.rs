@@ -866,6 +866,7 @@ impl Simulation {
             } else {
                 led.slip += sums.slip;
                 led.dashpot += sums.dashpot;
+                led.bond_break += sums.bond_break;
                 led.damping += e.damping;
                 led.gravity_work += e.gravity_work;
                 led.prescribed_work += e.prescribed_work;
@@ -953,11 +954,11 @@ impl Simulation {
         (active(&out[..off_w]) + active(&out[off_pb..]), b)
     }
 
-    /// Count (and, when asked, log) the breaks of one bonded bucket; account their energy.
+    /// Count (and, when asked, log) the breaks of one bonded bucket. (Their share of the energy
+    /// balance comes with the force pass's sums: [`BucketSums::bond_break`].)
     fn record_breaks(&mut self, law: BondLaw, breaks: &[TaggedBreak]) {
         for b in breaks {
             self.breaks.count(law, b.event.mode);
-            self.energy.bond_break += b.event.energy;
             if self.settings.record_cracks {
                 let (pair, tag) = match law {
                     BondLaw::ParallelBond => {
@@ -1239,6 +1240,7 @@ fn add_sums(a: BucketSums, b: BucketSums) -> BucketSums {
     BucketSums {
         slip: a.slip + b.slip,
         dashpot: a.dashpot + b.dashpot,
+        bond_break: a.bond_break + b.bond_break,
         strain: a.strain + b.strain,
         active: a.active + b.active,
     }

@@ -32,7 +32,8 @@ pub const HISTORY_CRACK_COLUMNS: [&str; 5] = [
 /// \[m²\], the law (`flat_joint`, `parallel_bond`), the mode (`tension`, `shear`), the category
 /// (`intra_grain_tensile`, ...), the contact-class tag and name, the two particles, the
 /// flat-joint element (0 for a parallel bond), the tensile and shear stress at failure and the
-/// strength exceeded \[Pa\], and the strain energy released \[J\].
+/// strength exceeded \[Pa\], and the strain energy stored in the bond or element just before it
+/// broke \[J\].
 pub const CRACKS_CSV_HEADER: &str = "step,time_s,x_m,y_m,z_m,normal_x,normal_y,normal_z,radius_m,\
 area_m2,law,mode,category,class_tag,class_name,particle_i,particle_j,element,sigma_pa,tau_pa,\
 strength_pa,energy_j";
