@@ -125,9 +125,10 @@ fn a_run_far_above_the_limit_stops_with_an_error_not_nan() {
 }
 
 /// Above the stable limit (allowed), a damped run stops with `Unstable` before any NaN, and the
-/// energy ledger is kept although `track_energy` is off (the energy watch of `Simulation::step`;
-/// the chain diverges within 60 steps, so here the displacement guard fires first — the lab
-/// case at twice the limit, where the energy balance opens slowly, is in `cargo xtask stability`).
+/// energy ledger, strain energy included, is kept although `track_energy` is off (the energy
+/// watch of `Simulation::step`; the chain diverges within 60 steps, so here the displacement
+/// guard fires first — the lab case at twice the limit, where the energy balance opens slowly,
+/// is in `cargo xtask stability`).
 #[test]
 fn a_damped_run_above_the_limit_is_an_error_and_keeps_the_ledger() {
     let sim = chain(SimSettings::default()).unwrap();
@@ -153,4 +154,7 @@ fn a_damped_run_above_the_limit_is_an_error_and_keeps_the_ledger() {
         s.energy.reference.is_some(),
         "the ledger is kept above the limit"
     );
+    // ... with the strain energy of the contacts (the force pass sums it above the limit too:
+    // without it the energy watch would see the work done on the springs as a leak).
+    assert!(s.energy.strain > 0.0, "strain {}", s.energy.strain);
 }

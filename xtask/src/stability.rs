@@ -21,8 +21,8 @@
 //!
 //! Each test runs with the energy ledger on. The verdict ([`classify`]):
 //! * **stable**: the test ran to its end, every position/velocity/force is finite, the energy
-//!   balance closed (`|H − H0 + D − W| ≤` [`ENERGY_TOLERANCE`] `· max(|W|, D, |H − H0|)`; see
-//!   the constant for why 5 %), no
+//!   balance closed (`|H − H0 + D − W| ≤` [`ENERGY_TOLERANCE`] `· max(|W|, D, |H − H0|)`, 1e-4;
+//!   `friction-100`: [`HIGH_FRICTION_ENERGY_TOLERANCE`]; see the constants for why), no
 //!   particle moved more than a specimen height, the peak stress is finite and positive, and
 //!   (time-step cases) the peak is within [`REFERENCE_TOLERANCE`] of the factor-0.5 baseline;
 //! * **error**: the run stopped with an error (printed);
@@ -46,14 +46,35 @@ use std::path::Path;
 pub const VERSION: u32 = 1;
 /// Largest relative energy-balance error of a stable run.
 ///
-/// Before the first bond break the ledger closes to about 1e-5 of the work on these specimens;
-/// every flat-joint break then leaves a small positive residue (measured on the baseline: 1e-4
-/// of the work at 200 breaks, 3e-3 at 630, 1e-2 at 1200 by the post-peak stop, i.e. about 7 %
-/// of the released bond energy), so a cracked specimen ends at 1–4e-2. A real instability
-/// puts the error at the order of the work itself (0.83 at a time-step factor of 2, before the
-/// engine got its own energy watch above the stable limit, which now stops such a run with
-/// `Unstable`). The tolerance sits between the two; the matrix prints every case's value.
-pub const ENERGY_TOLERANCE: f64 = 5e-2;
+/// Since a break books its exact energy drop (issue 16; docs/energy.md, "A break") the ledger
+/// closes through fracture to about 2e-5 of the work on these specimens (measured, tiny size:
+/// 1.5e-5 to 3.7e-5 over the cases at time-step factor 0.5, 5.2e-5 at 1.0, 6.9e-5 at 1.2; small
+/// baseline 2.2e-5), where it was 1–4e-2 by the post-peak stop when a break booked the broken
+/// bond's whole strain energy. A real instability puts the error at the order of the work itself
+/// (0.74 at a time-step factor of 2, stopped by the engine's energy watch). One case has its own
+/// tolerance: [`HIGH_FRICTION_ENERGY_TOLERANCE`].
+pub const ENERGY_TOLERANCE: f64 = 1e-4;
+/// The energy tolerance of the `friction-100` case (μ = 100 on every contact and flat joint).
+///
+/// Its residue (measured 1.5e-3, negative: energy leaving the ledger unbooked) does not come from
+/// the breaks, whose booking is exact, but from contacts that separate: a frictional contact or an
+/// unbonded flat-joint element that opens within a step drops its shear force to zero, and the
+/// energy of that shear spring, `|F_s|²/(2 k_s)` with `|F_s|` up to `μ F_n`, leaves without
+/// being booked (the opening/closing integration error of docs/energy.md). At μ = 100 that
+/// shear energy is `(μ/0.6)² ≈ 3·10⁴` times what it can be at the rock's friction, so this case
+/// alone cannot meet [`ENERGY_TOLERANCE`]; 5e-3 keeps it three times above the measurement and
+/// a hundred times below an instability.
+pub const HIGH_FRICTION_ENERGY_TOLERANCE: f64 = 5e-3;
+
+/// The energy tolerance of the case named `case`: [`HIGH_FRICTION_ENERGY_TOLERANCE`] for
+/// `friction-100`, [`ENERGY_TOLERANCE`] for every other.
+pub fn energy_tolerance(case: &str) -> f64 {
+    if case == "friction-100" {
+        HIGH_FRICTION_ENERGY_TOLERANCE
+    } else {
+        ENERGY_TOLERANCE
+    }
+}
 /// Largest relative deviation of a time-step case's peak from the baseline's.
 pub const REFERENCE_TOLERANCE: f64 = 0.1;
 
@@ -142,8 +163,13 @@ impl Verdict {
     }
 }
 
-/// The verdict of an outcome and why; `reference_peak_mpa` is the peak of the case's reference.
-pub fn classify(o: &StabilityOutcome, reference_peak_mpa: Option<f64>) -> (Verdict, String) {
+/// The verdict of an outcome and why; `reference_peak_mpa` is the peak of the case's reference,
+/// `energy_tol` the largest relative energy-balance error of a stable run ([`energy_tolerance`]).
+pub fn classify(
+    o: &StabilityOutcome,
+    reference_peak_mpa: Option<f64>,
+    energy_tol: f64,
+) -> (Verdict, String) {
     if let Some(e) = &o.setup_error {
         return if e.trim().is_empty() {
             (Verdict::Failed, "an error without a message".into())
@@ -182,10 +208,10 @@ pub fn classify(o: &StabilityOutcome, reference_peak_mpa: Option<f64>) -> (Verdi
     let h = out.health;
     let rep = &out.report;
     if let Some(r) = h.relative_balance_error() {
-        if r.is_nan() || r > ENERGY_TOLERANCE {
+        if r.is_nan() || r > energy_tol {
             return (
                 Verdict::Failed,
-                format!("energy balance open: relative error {r:.2e} > {ENERGY_TOLERANCE:.0e}"),
+                format!("energy balance open: relative error {r:.2e} > {energy_tol:.0e}"),
             );
         }
     }
@@ -533,7 +559,11 @@ pub fn run(study: &Study, size: Size, only: Option<&str>) -> Result<Vec<MatrixRo
     let mut rows = Vec::new();
     for ((c, o), r) in cs.iter().zip(&outcomes).zip(&runs) {
         let verdict = match o {
-            Some(o) => classify(o, c.reference.as_deref().and_then(peak_of)),
+            Some(o) => classify(
+                o,
+                c.reference.as_deref().and_then(peak_of),
+                energy_tolerance(&c.name),
+            ),
             None => (
                 Verdict::Failed,
                 r.as_ref()
@@ -619,7 +649,8 @@ fn write_matrix(dir: &Path, size: Size, rows: &[MatrixRow]) -> Result<()> {
          `cargo xtask stability`: one test per case on a {:.0} x {:.0} mm Lac du Bonnet specimen \
          ({} size), energy ledger on. A case is **stable** when it ran to its end with every \
          state finite, the energy balance closed to {ENERGY_TOLERANCE:.0e} of the work and \
-         dissipation, no particle moving more than a specimen height and a finite positive \
+         dissipation ({HIGH_FRICTION_ENERGY_TOLERANCE:.0e} for `friction-100`: contacts that \
+         separate drop a shear energy of up to (μ F_n)²/2k_s unbooked), no particle moving more than a specimen height and a finite positive \
          peak (time-step cases: within {:.0} % of the baseline's peak); **error** when it \
          stopped with an error (the message is shown); **FAILED** otherwise.\n\n\
          {n_ok} of {} cases as expected, {n_failed} FAILED.\n\n",
@@ -679,6 +710,22 @@ mod tests {
         c
     }
 
+    /// Every case but `friction-100` is held to 1e-4 of the work; that one case (a case of the
+    /// matrix) has its own, wider tolerance.
+    #[test]
+    fn energy_tolerances() {
+        let names: Vec<String> = cases(Size::Tiny).into_iter().map(|c| c.name).collect();
+        assert!(names.iter().any(|n| n == "friction-100"));
+        for n in &names {
+            let t = energy_tolerance(n);
+            if n == "friction-100" {
+                assert_eq!(t, HIGH_FRICTION_ENERGY_TOLERANCE);
+            } else {
+                assert_eq!(t, 1e-4, "{n}");
+            }
+        }
+    }
+
     #[test]
     fn the_matrix_covers_the_issue() {
         let names: Vec<String> = cases(Size::Tiny).into_iter().map(|c| c.name).collect();
@@ -716,7 +763,7 @@ mod tests {
     #[test]
     fn stable_and_above_limit_cases() {
         let o = run_case(&mini("baseline"), None);
-        let (v, why) = classify(&o, None);
+        let (v, why) = classify(&o, None, ENERGY_TOLERANCE);
         assert_eq!(v, Verdict::Stable, "{why}");
         let t = o.attempt.as_ref().unwrap().result.as_ref().unwrap();
         assert!(
@@ -729,7 +776,7 @@ mod tests {
         let peak = t.report.peak_stress_mpa;
 
         let o = run_case(&mini("timestep-1.5-refused"), None);
-        let (v, why) = classify(&o, Some(peak));
+        let (v, why) = classify(&o, Some(peak), ENERGY_TOLERANCE);
         assert_eq!(v, Verdict::Error, "{why}");
         assert!(
             why.contains("timestep_factor") && why.contains("allow_above_stable_limit"),
@@ -737,7 +784,7 @@ mod tests {
         );
 
         let o = run_case(&mini("fixed-timestep-2x-refused"), None);
-        let (v, why) = classify(&o, Some(peak));
+        let (v, why) = classify(&o, Some(peak), ENERGY_TOLERANCE);
         assert_eq!(v, Verdict::Error, "{why}");
         assert!(why.contains("above the stable limit"), "{why}");
         assert!(v.meets(Expect::Error) && !v.meets(Expect::Stable));
@@ -794,7 +841,7 @@ mod tests {
             dt_critical_s: 2e-8,
         };
         assert_eq!(
-            classify(&outcome(good, 50.0), Some(52.0)).0,
+            classify(&outcome(good, 50.0), Some(52.0), ENERGY_TOLERANCE).0,
             Verdict::Stable
         );
         let cases = [
@@ -829,7 +876,7 @@ mod tests {
             (good, 20.0, Some(50.0), "silently wrong"),
         ];
         for (h, peak, reference, what) in cases {
-            let (v, why) = classify(&outcome(h, peak), reference);
+            let (v, why) = classify(&outcome(h, peak), reference, ENERGY_TOLERANCE);
             assert_eq!(v, Verdict::Failed, "{what}: {why}");
             assert!(why.contains(what), "{what}: {why}");
         }

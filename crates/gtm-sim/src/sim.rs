@@ -33,8 +33,9 @@ pub use restore::SIM_MAGIC;
 /// Steps between two energy-balance checks of a run above the stable time-step limit.
 pub const ENERGY_WATCH_INTERVAL: u64 = 10;
 /// Largest relative energy-balance error `|H − H0 + D − W| / (|W| + D)` tolerated above the
-/// stable limit (measured: 8e-3 to 4e-2 at or below the limit on the lab tests, 0.83 at twice
-/// the limit).
+/// stable limit (measured on the lab tests of the stability matrix: about 2e-5 at or below the
+/// limit since a break books its exact energy drop, 8e-3 to 4e-2 before; 0.83 at twice the
+/// limit).
 pub const ENERGY_WATCH_LIMIT: Real = 0.1;
 
 /// Run settings of a simulation. SI units.
@@ -736,7 +737,8 @@ impl Simulation {
             self.rebuild_contacts()?;
         }
         let dt = self.dt;
-        let track = self.settings.track_energy;
+        // The strain energy is summed whenever `step` keeps the ledger (also above the limit).
+        let track = self.settings.track_energy || self.above_stable_limit();
         // Force pass, bucket by bucket, each in parallel.
         let [_, off_w, off_pb, off_fj, _] = self.output_offsets();
         let s = &mut self.scratch;
@@ -818,7 +820,7 @@ impl Simulation {
     pub fn step(&mut self) -> Result<()> {
         let sums = self.compute_forces()?;
         let dt = self.dt;
-        let above_limit = self.dt_critical > 0.0 && dt > self.dt_critical * (1.0 + 1e-12);
+        let above_limit = self.above_stable_limit();
         let track = self.settings.track_energy || above_limit;
         // Walls: forces, stresses, servo.
         self.measure_walls();
@@ -898,6 +900,12 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// Whether the time step exceeds the stable limit (`Δt > Δt_crit`, only possible with
+    /// `allow_above_stable_limit`): the energy ledger is then kept whatever `track_energy` says.
+    fn above_stable_limit(&self) -> bool {
+        self.dt_critical > 0.0 && self.dt > self.dt_critical * (1.0 + 1e-12)
     }
 
     fn measure_walls(&mut self) {
