@@ -31,6 +31,12 @@ pub struct Constants {
 pub fn unbreakable_cylinder(seed: u64, installation_gap: f64) -> Simulation {
     let mut rock = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
     rock.packing.radius_min = R_MIN;
+    // Without floaters, as the genesis made it when these tests were measured: a floater kept
+    // in the specimen (the default since ALGORITHM_VERSION 6) is an unbonded particle whose
+    // contacts close under the hydrostatic stage of the triaxial test, a real confinement effect
+    // (seed 5 kept: ν of the membrane triaxial −3.9 % from the uniaxial one) that this test of
+    // the protocols' consistency keeps out.
+    rock.packing.remove_floaters = true;
     let vessel = Vessel::Cylinder {
         diameter_m: 6.0 * MM,
         height_m: 12.0 * MM,
