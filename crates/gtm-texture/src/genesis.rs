@@ -574,6 +574,17 @@ struct Tolerance {
     min_steps: u64,
 }
 
+/// Tolerances of the soft, frictionless servos (module docs, steps 4–5, and
+/// [`pack_spheres`]): mean wall stress within 10 %, every wall within 20 %, unbalanced-force
+/// ratio ≤ 0.1, held for two checks.
+const SOFT_TOLERANCE: Tolerance = Tolerance {
+    mean: 0.1,
+    wall: 0.2,
+    ufr: 0.1,
+    hold: 2,
+    min_steps: 0,
+};
+
 /// The radius-scaling servo of Potyondy & Cundall (2004) step 2, with fixed walls. Every
 /// [`SERVO_INTERVAL`] steps the mean wall stress `σ` is measured; when it is off the target by
 /// more than [`SERVO_DEAD_BAND`] times the tolerance, every radius is scaled by `e^ε` with
@@ -671,6 +682,29 @@ fn set_material(sim: &mut Simulation, e: Real, friction: Real) {
         w.material.effective_modulus = e;
     }
     sim.invalidate();
+}
+
+/// Random sequential insertion ([`insert`]) of the radii `radius` (solid volume `vs`) scaled by
+/// `s0 = min((f V / vs)^(1/3), cap)` at the solid fraction `f =` [`INITIAL_SOLID_FRACTION`], or
+/// 0.03 looser per failed try (the vessel too small for it, wall effect) down to 0.2. Returns
+/// `s0` and the centres.
+fn insert_scaled(
+    vessel: &Vessel,
+    radius: &[Real],
+    vs: Real,
+    cap: Real,
+    rng: &mut gtm_core::rng::GtmRng,
+) -> Result<(Real, Vec<Vec3>)> {
+    let mut fraction = INITIAL_SOLID_FRACTION;
+    loop {
+        let s0 = (fraction * vessel.volume() / vs).cbrt().min(cap);
+        let r: Vec<Real> = radius.iter().map(|r| r * s0).collect();
+        match insert(vessel, &r, rng) {
+            Ok(pos) => return Ok((s0, pos)),
+            Err(e) if fraction < 0.2 => return Err(e),
+            Err(_) => fraction -= 0.03,
+        }
+    }
 }
 
 /// Random sequential insertion of spheres of radii `radius` into the vessel (no overlaps), with a
@@ -814,16 +848,7 @@ pub fn pack_spheres(
     let sorted: Vec<Real> = order.iter().map(|&k| radius[k]).collect();
     let volume = vessel.volume();
     let vs: Real = sorted.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
-    let mut fraction = INITIAL_SOLID_FRACTION;
-    let (s0, pos) = loop {
-        let s0 = (fraction * volume / vs).cbrt();
-        let r: Vec<Real> = sorted.iter().map(|r| r * s0).collect();
-        match insert(vessel, &r, rng) {
-            Ok(pos) => break (s0, pos),
-            Err(e) if fraction < 0.2 => return Err(e),
-            Err(_) => fraction -= 0.03,
-        }
-    };
+    let (s0, pos) = insert_scaled(vessel, &sorted, vs, Real::INFINITY, rng)?;
     let mat = Material {
         name: "seeds".into(),
         density_kg_m3: 2650.0,
@@ -856,14 +881,7 @@ pub fn pack_spheres(
         scale_radii(&mut sim, g)?;
     }
     sim.run(4 * SERVO_INTERVAL)?;
-    let tol = Tolerance {
-        mean: 0.1,
-        wall: 0.2,
-        ufr: 0.1,
-        hold: 2,
-        min_steps: 0,
-    };
-    let eq = radius_servo(&mut sim, stress, volume, tol, MAX_SERVO_STEPS)?;
+    let eq = radius_servo(&mut sim, stress, volume, SOFT_TOLERANCE, MAX_SERVO_STEPS)?;
     scale *= eq.scale;
     let mut out_pos = vec![Vec3::ZERO; radius.len()];
     let mut out_r = vec![0.0; radius.len()];
@@ -931,16 +949,7 @@ pub fn pack(
     let vs: Real = radius0.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
     // Insertion at INITIAL_SOLID_FRACTION; when the vessel is too small for that (wall effect),
     // retry 0.03 looser, down to 0.2.
-    let mut fraction = INITIAL_SOLID_FRACTION;
-    let (s0, pos) = loop {
-        let s0 = (fraction * vessel.volume() / vs).cbrt().min(1.0);
-        let radius: Vec<Real> = radius0.iter().map(|r| r * s0).collect();
-        match insert(vessel, &radius, &mut rng) {
-            Ok(pos) => break (s0, pos),
-            Err(e) if fraction < 0.2 => return Err(e),
-            Err(_) => fraction -= 0.03,
-        }
-    };
+    let (s0, pos) = insert_scaled(vessel, &radius0, vs, 1.0, &mut rng)?;
     let target = pk.isotropic_stress;
     let e_real = pk.effective_modulus;
     let e_soft = e_real / SOFT_MODULUS_RATIO;
@@ -980,13 +989,7 @@ pub fn pack(
     // Servo at the soft modulus (σ0/E_soft is 50× larger than σ0/E*: a better
     // connected, faster relaxing packing).
     progress("isotropic stress", 0.1);
-    let soft = Tolerance {
-        mean: 0.1,
-        wall: 0.2,
-        ufr: 0.1,
-        hold: 2,
-        min_steps: 0,
-    };
+    let soft = SOFT_TOLERANCE;
     let e0 = radius_servo(&mut sim, target, volume, soft, MAX_SERVO_STEPS)?;
     scale *= e0.scale;
     dbg_line(
