@@ -8,10 +8,9 @@
 //! ([`Simulation::memory_use`]). `CSV_OUT=FILE` writes the packing as `x,y,z,r` for a peer code
 //! (docs/peers/yade_bonded_step.py).
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
-use gtm_core::particles::ParticleStore;
-use gtm_core::Vec3;
-use gtm_sim::reference::{benchmark_granite, benchmark_settings};
-use gtm_sim::samples::relaxed_box_packing;
+use gtm_sim::reference::{
+    benchmark_box_packing, benchmark_granite, benchmark_particles, benchmark_settings,
+};
 use gtm_sim::{BondChoice, Simulation};
 use std::time::Instant;
 
@@ -23,7 +22,6 @@ fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
 }
 
 fn main() {
-    let mm = 1e-3;
     let np: usize = env("NP", 36_500);
     let steps: usize = env("STEPS", 200);
     let gap_factor: f64 = env("GAP", 0.02);
@@ -35,16 +33,8 @@ fn main() {
             .build_global()
             .unwrap();
     }
-    let scale = (np as f64 / 36_500.0).cbrt();
     let t = Instant::now();
-    let (pos, rad) = relaxed_box_packing(
-        np,
-        Vec3::new(25.0, 25.0, 50.0) * mm * scale,
-        0.35 * mm,
-        0.58 * mm,
-        42,
-        150,
-    );
+    let (pos, rad) = benchmark_box_packing(np);
     eprintln!("packing {:.2} s", t.elapsed().as_secs_f64());
     if let Ok(path) = std::env::var("CSV_OUT") {
         // The packing for a peer code (x,y,z,r in metres, shortest round-trip decimals).
@@ -56,12 +46,7 @@ fn main() {
         std::fs::write(&path, text).unwrap();
         eprintln!("wrote {path}");
     }
-    let mut p = ParticleStore::new();
-    for (x, r) in pos.iter().zip(&rad) {
-        p.push(*x, *r, 2650.0, 0).unwrap();
-    }
-    let perm = gtm_geom::space_filling_order(&p.pos, 1.2 * mm);
-    p.permute(&perm);
+    let p = benchmark_particles(&pos, &rad, true);
     let mean_r = rad.iter().sum::<f64>() / rad.len() as f64;
     let mat = benchmark_granite();
     let settings = benchmark_settings();

@@ -1,6 +1,6 @@
 //! Side-by-side timing of one full step of the 36,500-sphere linear-only packing (no bonds), used to
 //! compare two versions of the engine. `cargo run --release -p gtm-sim --example linear_step_compare`.
-use gtm_core::material::{ContactMaterial, Material};
+use gtm_core::material::ContactMaterial;
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_geom::walls::WallShape;
@@ -20,15 +20,7 @@ fn main() {
     }
     let perm = gtm_geom::space_filling_order(&p.pos, 1.21 * mm);
     p.permute(&perm);
-    let mat = Material {
-        name: "g".into(),
-        density_kg_m3: 2650.0,
-        effective_modulus_pa: 58e9,
-        stiffness_ratio: 1.0,
-        friction: 0.6,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
+    let mat = gtm_sim::reference::benchmark_granite();
     let wm = ContactMaterial::of(&mat);
     let mut walls = Vec::new();
     for k in 0..3 {

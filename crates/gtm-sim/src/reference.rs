@@ -30,3 +30,40 @@ pub fn benchmark_settings() -> SimSettings {
         ..Default::default()
     }
 }
+
+/// The reference box packing of `n` spheres: radii uniform in 0.35–0.58 mm in a
+/// 25 × 25 × 50 mm box scaled by `(n / 36,500)^(1/3)` (the paper's specimen volume for 36,500
+/// spheres), [`crate::samples::relaxed_box_packing`] with seed 42 and 150 relaxation sweeps.
+/// Centres and radii \[m\].
+pub fn benchmark_box_packing(n: usize) -> (Vec<gtm_core::Vec3>, Vec<Real>) {
+    const MM: Real = 1e-3;
+    let scale = (n as Real / 36_500.0).cbrt();
+    crate::samples::relaxed_box_packing(
+        n,
+        gtm_core::Vec3::new(25.0, 25.0, 50.0) * MM * scale,
+        0.35 * MM,
+        0.58 * MM,
+        42,
+        150,
+    )
+}
+
+/// Particles of density 2,650 kg/m³, material 0, at `pos` with radii `radius`, in Morton order
+/// (cell 1.2 mm, [`gtm_geom::space_filling_order`]) when `morton`.
+pub fn benchmark_particles(
+    pos: &[gtm_core::Vec3],
+    radius: &[Real],
+    morton: bool,
+) -> gtm_core::particles::ParticleStore {
+    let mut p = gtm_core::particles::ParticleStore::new();
+    for (x, r) in pos.iter().zip(radius) {
+        p.push(*x, *r, 2650.0, 0)
+            .expect("benchmark particles have positive radii");
+    }
+    if morton {
+        const MM: Real = 1e-3;
+        let perm = gtm_geom::space_filling_order(&p.pos, 1.2 * MM);
+        p.permute(&perm);
+    }
+    p
+}
