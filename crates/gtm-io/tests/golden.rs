@@ -1,0 +1,153 @@
+//! Golden fingerprints: a tiny textured specimen, a uniaxial and a direct tension test on it,
+//! compared bit for bit with values recorded from the code (FNV-1a 64 of the particle arrays and
+//! of the result files). A refactor that must not change any arithmetic or random-number use
+//! keeps every value here; a deliberate change of the physics updates them and says why in the
+//! commit. Run with `GTM_GOLDEN_PRINT=1` to print the current values.
+
+use std::path::{Path, PathBuf};
+
+use gtm_io::lab::{class_names, run_test_in_dir, run_ucs_job, LabJob, Protocol, RunRecord};
+use gtm_lab::{ReportOptions, TensionSettings, UniaxialSettings};
+use gtm_texture::rock::LAC_DU_BONNET_RON;
+use gtm_texture::{Rock, SpecimenSpec, Vessel};
+
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+fn file_hash(p: &Path) -> u64 {
+    fnv(std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let p = std::env::temp_dir().join(format!("gtm-golden-{tag}-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+/// Lac du Bonnet with `R_min` 0.2 mm and grain seeds of 1–1.5 mm (as `tests/lab.rs`).
+fn tiny_rock() -> Rock {
+    let mut r = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
+    r.packing.radius_min = 0.2e-3;
+    for m in &mut r.minerals {
+        m.seed_diameter_min = 1.0e-3;
+        m.seed_diameter_max = 1.5e-3;
+    }
+    r
+}
+
+#[test]
+fn tiny_specimen_and_tests_are_bit_for_bit_the_recorded_ones() {
+    let root = temp_dir("run");
+    let spec = SpecimenSpec::new(
+        Vessel::Cylinder {
+            diameter_m: 3e-3,
+            height_m: 6e-3,
+        },
+        5,
+    );
+    let job = LabJob::new(tiny_rock(), "test:tiny", spec, &root.join("ucs"));
+    let ucs = UniaxialSettings {
+        platen_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        ..Default::default()
+    };
+    let run = run_ucs_job(&job, &ucs, &mut |_| {}).unwrap();
+    let r = &run.report;
+
+    let specimen = gtm_texture::generate(&job.rock, &job.spec, &mut |_, _| {}).unwrap();
+    let p = &specimen.sim.particles;
+    let mut bits = Vec::new();
+    for i in 0..p.len() {
+        for v in [p.pos[i].x, p.pos[i].y, p.pos[i].z, p.radius[i]] {
+            bits.extend_from_slice(&v.to_bits().to_le_bytes());
+        }
+    }
+    let mut tags = Vec::new();
+    for i in 0..p.len() {
+        tags.extend_from_slice(&p.mineral[i].to_le_bytes());
+        tags.extend_from_slice(&p.grain[i].to_le_bytes());
+    }
+
+    let names = class_names(&specimen.classes);
+    let rec: RunRecord =
+        ron::from_str(&std::fs::read_to_string(run.dir.join("run.ron")).unwrap()).unwrap();
+    let tension = Protocol::DirectTension(TensionSettings {
+        grip_thickness_m: 1.0e-3,
+        grip_speed_m_s: 0.05,
+        ramp_steps: 500,
+        max_steps: 300_000,
+        ..Default::default()
+    });
+    let tdir = root.join("tension");
+    let t = run_test_in_dir(
+        &specimen.sim,
+        &names,
+        &tension,
+        "direct tension",
+        &rec,
+        &ReportOptions::default(),
+        2,
+        &tdir,
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+
+    let got: Vec<(&str, u64)> = vec![
+        ("particles", p.len() as u64),
+        ("particle_bits", fnv(bits)),
+        ("mineral_grain", fnv(tags)),
+        ("ucs_steps", r.steps),
+        ("ucs_peak_bits", r.peak_stress_mpa.to_bits()),
+        ("ucs_e_bits", r.young_modulus_gpa.unwrap().to_bits()),
+        ("ucs_cracks", r.cracks.total),
+        ("ucs_history_csv", file_hash(&run.dir.join("history.csv"))),
+        ("ucs_cracks_csv", file_hash(&run.dir.join("cracks.csv"))),
+        (
+            "ucs_final_vtu",
+            file_hash(&run.dir.join("particles_final.vtu")),
+        ),
+        ("tension_steps", t.steps),
+        ("tension_ts_bits", t.tensile_strength_mpa.unwrap().to_bits()),
+        ("tension_history_csv", file_hash(&tdir.join("history.csv"))),
+        ("tension_cracks_csv", file_hash(&tdir.join("cracks.csv"))),
+    ];
+    if std::env::var_os("GTM_GOLDEN_PRINT").is_some() {
+        for (k, v) in &got {
+            eprintln!("        (\"{k}\", {v:#x}),");
+        }
+        eprintln!(
+            "UCS {} MPa, TS {:?} MPa",
+            r.peak_stress_mpa, t.tensile_strength_mpa
+        );
+    }
+    let want: Vec<(&str, u64)> = vec![
+        ("particles", 0x14e),
+        ("particle_bits", 0xfa023691078b3174),
+        ("mineral_grain", 0xd6008bc1e4495671),
+        ("ucs_steps", 0x701c),
+        ("ucs_peak_bits", 0x405640572309b968),
+        ("ucs_e_bits", 0x40331b0a465477eb),
+        ("ucs_cracks", 0x1db),
+        ("ucs_history_csv", 0xe9e18bd085f9c100),
+        ("ucs_cracks_csv", 0x52c2775f1b932de9),
+        ("ucs_final_vtu", 0x3420cbeec13d3556),
+        ("tension_steps", 0x6d6),
+        ("tension_ts_bits", 0x400f6f0914d708c7),
+        ("tension_history_csv", 0xb6744688bf8d3b61),
+        ("tension_cracks_csv", 0xac548402a62c4994),
+    ];
+    let _ = std::fs::remove_dir_all(&root);
+    assert_eq!(got, want);
+}
