@@ -6,19 +6,19 @@
 //! * [`gtm_io::lab::specimen_cached`]: the specimen cache (`<results>/cache/specimens/`, keyed
 //!   by [`gtm_texture::cache_key`]), shared by every study, so cases that differ only in the
 //!   protocol (the convergence study, the confining stresses of one seed) generate it once;
-//! * the protocols [`gtm_lab::run_uniaxial`], [`gtm_lab::run_direct_tension`],
-//!   [`gtm_lab::run_triaxial`], called directly rather than through
+//! * the one test driver of `gtm_lab` ([`gtm_lab::run_test`] over [`RunningTest`], the protocol
+//!   state every lab job drives), called directly rather than through
 //!   [`gtm_io::lab::run_test_in_dir`]: a study keeps the numbers, the curve and the state checks of
 //!   a test (energy balance, finiteness, displacements), not its full run directory;
-//! * [`TestReport`] (`gtm_lab::report`) for the analysis, so a test in a study reports exactly
-//!   what `gtm ucs`/`gtm tension`/`gtm triaxial` write into `summary.json`.
+//! * [`LabResult::report`] for the analysis, so a test in a study reports exactly what
+//!   `gtm ucs`/`gtm tension`/`gtm triaxial` write into `summary.json`.
 
 use anyhow::{Context, Result};
 use gtm_core::GtmError;
 use gtm_io::lab::{class_names, specimen_cached, CacheOutcome, Protocol};
 use gtm_lab::{
-    run_direct_tension, run_triaxial, run_uniaxial, ReportContext, ReportOptions, TensionSettings,
-    TestReport, TriaxialSettings, UniaxialSettings,
+    LabResult, ReportContext, ReportOptions, RunningTest, StressArea, StressStrain,
+    TensionSettings, TestKind, TestReport, TriaxialSettings, UniaxialSettings,
 };
 use gtm_sim::{EnergyLedger, Simulation};
 use gtm_texture::{Rock, Specimen, SpecimenSpec, Vessel};
@@ -308,6 +308,18 @@ pub struct Curve {
     pub stress_mpa: Vec<f64>,
 }
 
+impl Curve {
+    /// The thinned curve of a test's stress-strain curve, stresses in MPa.
+    fn of(c: &StressStrain) -> Self {
+        Curve {
+            axial_strain: thin(&c.axial_strain),
+            lateral_strain: thin(&c.lateral_strain),
+            volumetric_strain: thin(&c.volumetric_strain),
+            stress_mpa: thin(&c.stress_pa).iter().map(|s| s / 1e6).collect(),
+        }
+    }
+}
+
 /// Most points kept of a curve.
 pub const CURVE_POINTS: usize = 200;
 
@@ -494,52 +506,30 @@ pub fn run_test(sim: &mut Simulation, class_names: &[String], protocol: &Protoco
     let test = protocol.name().to_string();
     let clock = Instant::now();
     let initial = sim.particles.pos.clone();
-    let height = gtm_lab::extent::CylinderExtent::of(&sim.particles).height();
+    let height = gtm_lab::platens::CylinderExtent::of(&sim.particles).height();
     let step0 = sim.step;
     let t0 = sim.time;
     let cracks0 = sim.cracks.len();
     let contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
     let options = ReportOptions::default();
     let result = (|| -> std::result::Result<(TestReport, Curve), GtmError> {
-        let ctx = || Ctx {
+        if protocol.kind() == TestKind::Brazilian {
+            return Err(GtmError::invalid(
+                "test",
+                "brazilian",
+                "the studies run uniaxial, triaxial and direct tension tests",
+            ));
+        }
+        let r = gtm_lab::run_test::<RunningTest>(sim, protocol, StressArea::Auto, |_, _| {})?;
+        let ctx = Ctx {
             cracks0,
             contacts,
             t0,
             run_time_s: clock.elapsed().as_secs_f64(),
         };
-        match protocol {
-            Protocol::Uniaxial(s) => {
-                let r = run_uniaxial(sim, s, |_, _| {})?;
-                let c = ctx().of(sim, class_names);
-                Ok((
-                    TestReport::from_uniaxial(&r, &c, &options),
-                    compression_curve(&r.curve),
-                ))
-            }
-            Protocol::Triaxial(s) => {
-                let r = run_triaxial(sim, s, |_, _| {})?;
-                let c = ctx().of(sim, class_names);
-                Ok((
-                    TestReport::from_triaxial(&r, &c, &options),
-                    compression_curve(&r.curve),
-                ))
-            }
-            Protocol::DirectTension(s) => {
-                let r = run_direct_tension(sim, s, |_, _| {})?;
-                let c = ctx().of(sim, class_names);
-                let curve = Curve {
-                    axial_strain: thin(&r.strain),
-                    stress_mpa: thin(&r.stress_pa).iter().map(|s| s / 1e6).collect(),
-                    ..Default::default()
-                };
-                Ok((TestReport::from_tension(&r, &c), curve))
-            }
-            Protocol::Brazilian(_) => Err(GtmError::invalid(
-                "test",
-                "brazilian",
-                "the studies run uniaxial, triaxial and direct tension tests",
-            )),
-        }
+        // Every test left has a stress-strain curve (the Brazilian test is refused above).
+        let curve = r.stress_strain().map(|c| Curve::of(&c)).unwrap_or_default();
+        Ok((r.report(&ctx.of(sim, class_names), &options), curve))
     })();
     let health = Health::of(sim, &initial, height, sim.step - step0);
     let run_time_s = clock.elapsed().as_secs_f64();
@@ -577,15 +567,6 @@ impl Ctx {
             simulated_time_s: sim.time - self.t0,
             dt_s: sim.dt,
         }
-    }
-}
-
-fn compression_curve(c: &gtm_lab::TestCurve) -> Curve {
-    Curve {
-        axial_strain: thin(c.axial_strain()),
-        lateral_strain: thin(c.lateral_strain()),
-        volumetric_strain: thin(&c.volumetric_strain()),
-        stress_mpa: thin(c.axial_stress_pa()).iter().map(|s| s / 1e6).collect(),
     }
 }
 

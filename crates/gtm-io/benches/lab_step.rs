@@ -23,7 +23,7 @@ use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_io::lab::specimen_cached;
 use gtm_io::particles_csv::{read_particles_csv, write_particles_csv};
-use gtm_lab::{UniaxialRun, UniaxialSettings};
+use gtm_lab::{LabTest, StressArea, UniaxialRun, UniaxialSettings};
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{BondChoice, Simulation};
@@ -70,7 +70,7 @@ fn textured() -> (Simulation, UniaxialRun) {
     let mut sim = specimen.sim;
     sim.settings.record_cracks = true;
     let settings = UniaxialSettings::default();
-    let mut run = UniaxialRun::start(&mut sim, &settings).unwrap();
+    let mut run = UniaxialRun::start(&mut sim, &settings, StressArea::Auto).unwrap();
     run.advance(&mut sim, settings.ramp_steps + 500, &mut |_, _| {})
         .unwrap();
     (sim, run)

@@ -241,7 +241,8 @@ fn bonded_checkpoint() -> Vec<u8> {
         ramp_steps: 100,
         ..Default::default()
     };
-    let mut run = gtm_lab::UniaxialRun::start(&mut sim, &s).unwrap();
+    use gtm_lab::LabTest;
+    let mut run = gtm_lab::UniaxialRun::start(&mut sim, &s, gtm_lab::StressArea::Auto).unwrap();
     while sim.cracks.len() < 3 && run.steps() < 20_000 {
         run.advance(&mut sim, 200, &mut |_, _| {}).unwrap();
     }

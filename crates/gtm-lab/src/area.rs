@@ -2,7 +2,7 @@
 //! a stress.
 //!
 //! * [`StressArea::Auto`] (default): the outer cross-section of the particles, `A = π R0²` with
-//!   `R0 = max(ρ + r)` ([`crate::extent::CylinderExtent::radius`]), in the uniaxial test
+//!   `R0 = max(ρ + r)` ([`crate::platens::CylinderExtent::radius`]), in the uniaxial test
 //!   following the lateral strain, `π (R0 (1 − ε_l))²`. On a specimen packed inside a
 //!   cylindrical vessel `R0` is the vessel radius; on a cylinder carved from a larger packing by
 //!   particle centre (as other codes carve them) `R0` is the nominal radius plus about one

@@ -10,8 +10,12 @@
 //! `max_steps`.
 
 use crate::analysis::QuasiStatic;
-use crate::extent::{frictionless_wall, ramped_speed};
-use crate::samples::SampleLog;
+use crate::area::StressArea;
+use crate::outputs::{Chart, LegendPlace, Line, SampleTable, StressStrain, TestFigures};
+use crate::platens::{frictionless_wall, ramped_speed};
+use crate::protocol::{LabResult, LabTest};
+use crate::report::{ReportContext, ReportOptions, TestKind, TestReport};
+use crate::sample_log::SampleLog;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
@@ -61,6 +65,23 @@ pub struct BrazilianSettings {
     pub disc_axis: DiscAxis,
 }
 
+impl BrazilianSettings {
+    /// Check the settings; errors name `brazilian.field`.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("brazilian.platen_speed_m_s", self.platen_speed_m_s)?;
+        require_range("brazilian.stop_fraction", self.stop_fraction, 0.0, 1.0)?;
+        require_positive("brazilian.platen_modulus_pa", self.platen_modulus_pa)?;
+        if self.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "brazilian.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for BrazilianSettings {
     fn default() -> Self {
         BrazilianSettings {
@@ -107,15 +128,14 @@ pub struct BrazilianResult {
 
 /// Run a Brazilian test on the disc in `sim` (axis and loading direction from
 /// `s.disc_axis`). `progress(step, force_n)` is called at every sample. The same as
-/// [`BrazilianRun::start`], [`BrazilianRun::advance`] to the end and [`BrazilianRun::finish`].
+/// [`LabTest::start`], [`LabTest::advance`] to the end and [`LabTest::finish`]
+/// ([`crate::run_test`]).
 pub fn run_brazilian(
     sim: &mut Simulation,
     s: &BrazilianSettings,
-    mut progress: impl FnMut(u64, Real),
+    progress: impl FnMut(u64, Real),
 ) -> Result<BrazilianResult> {
-    let mut run = BrazilianRun::start(sim, s)?;
-    while !run.advance(sim, u64::MAX, &mut progress)? {}
-    run.finish()
+    crate::protocol::run_test::<BrazilianRun>(sim, s, StressArea::Auto, progress)
 }
 
 /// A Brazilian test in progress: everything the protocol keeps between two steps, serialisable
@@ -137,22 +157,18 @@ pub struct BrazilianRun {
     stop: Option<StopReason>,
 }
 
-impl BrazilianRun {
-    /// Check a run restored from a checkpoint against its simulation `sim` (as
-    /// [`crate::UniaxialRun::check_resumable`]): platens that are walls of `sim`, a positive
-    /// disc size, per-sample series of one length.
+impl LabTest for BrazilianRun {
+    type Settings = BrazilianSettings;
+    type Result = BrazilianResult;
+
+    /// Check a run restored from a checkpoint against its simulation `sim`: valid settings,
+    /// platens that are walls of `sim`, a positive disc size, per-sample series of one length.
     ///
     /// # Errors
     /// [`GtmError::InvalidInput`] naming the field.
-    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
-        use crate::samples::check;
-        if self.settings.sample_interval_steps == 0 {
-            return Err(GtmError::invalid(
-                "brazilian.sample_interval_steps",
-                0,
-                "must be at least 1",
-            ));
-        }
+    fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::sample_log::check;
+        self.settings.validate()?;
         check::wall("brazilian.bottom", self.bottom, sim)?;
         check::wall("brazilian.top", self.top, sim)?;
         check::positive("brazilian.diameter", self.diameter)?;
@@ -170,24 +186,15 @@ impl BrazilianRun {
             &[self.disp.len(), self.force.len(), n],
         )
     }
-}
 
-impl BrazilianRun {
     /// Check the settings, measure the disc and place the platens (see [`run_brazilian`]).
+    /// The strength is `2F/(πDt)`: `stress_area` must be [`StressArea::Auto`].
     ///
     /// # Errors
-    /// Invalid settings (named).
-    pub fn start(sim: &mut Simulation, s: &BrazilianSettings) -> Result<Self> {
-        require_positive("brazilian.platen_speed_m_s", s.platen_speed_m_s)?;
-        require_range("brazilian.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
-        require_positive("brazilian.platen_modulus_pa", s.platen_modulus_pa)?;
-        if s.sample_interval_steps == 0 {
-            return Err(GtmError::invalid(
-                "brazilian.sample_interval_steps",
-                0,
-                "must be at least 1",
-            ));
-        }
+    /// Invalid settings (named), another stress area (naming `stress_area`).
+    fn start(sim: &mut Simulation, s: &BrazilianSettings, stress_area: StressArea) -> Result<Self> {
+        s.validate()?;
+        crate::protocol::own_stress_area("brazilian", stress_area)?;
         let p = &sim.particles;
         let n = p.len();
         let (mut lo, mut hi) = (Vec3::splat(Real::INFINITY), Vec3::splat(Real::NEG_INFINITY));
@@ -237,12 +244,17 @@ impl BrazilianRun {
         })
     }
 
+    /// Steps done so far.
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
     /// Run at most `budget` more steps; returns whether the test has ended (post-peak stop or
     /// `max_steps`).
     ///
     /// # Errors
     /// Those of [`Simulation::step`].
-    pub fn advance(
+    fn advance(
         &mut self,
         sim: &mut Simulation,
         budget: u64,
@@ -286,7 +298,7 @@ impl BrazilianRun {
     ///
     /// # Errors
     /// Those of [`crate::quasi_static`].
-    pub fn finish(self) -> Result<BrazilianResult> {
+    fn finish(self, _sim: &mut Simulation) -> Result<BrazilianResult> {
         let fmax = self.force.iter().copied().fold(0.0, Real::max);
         let qs = self.log.quasi_static()?;
         let log = self.log;
@@ -305,5 +317,92 @@ impl BrazilianRun {
             steps: self.steps,
             stop: self.stop.unwrap_or(StopReason::MaxSteps),
         })
+    }
+}
+
+impl BrazilianResult {
+    /// `2/(πDt)`: the nominal tensile stress per newton of platen force \[1/m²\].
+    fn stress_per_force(&self) -> Real {
+        2.0 / (std::f64::consts::PI * self.diameter_m * self.thickness_m)
+    }
+}
+
+impl LabResult for BrazilianResult {
+    fn kind(&self) -> TestKind {
+        TestKind::Brazilian
+    }
+
+    fn sample_step(&self) -> &[u64] {
+        &self.sample_step
+    }
+
+    fn time_s(&self) -> &[Real] {
+        &self.time_s
+    }
+
+    fn force_means(&self) -> &[(Real, Real)] {
+        &self.force_means
+    }
+
+    /// The report of a Brazilian test (the analysis options do not apply).
+    fn report(&self, ctx: &ReportContext, _options: &ReportOptions) -> TestReport {
+        TestReport::from_brazilian(self, ctx)
+    }
+
+    /// `platen_displacement_mm`, `platen_force_kn`, `nominal_tensile_stress_mpa` (`2F/(πDt)`).
+    fn history(&self) -> SampleTable {
+        let k = self.stress_per_force();
+        SampleTable {
+            columns: vec![
+                "platen_displacement_mm",
+                "platen_force_kn",
+                "nominal_tensile_stress_mpa",
+            ],
+            rows: (0..self.force_n.len())
+                .map(|i| {
+                    vec![
+                        self.displacement_m[i] * 1e3,
+                        self.force_n[i] / 1e3,
+                        k * self.force_n[i] / 1e6,
+                    ]
+                })
+                .collect(),
+        }
+    }
+
+    /// The platen force and the nominal stress `2F/(πDt)` (right-hand axis), and the crack
+    /// counts, against the platen displacement (mm).
+    fn figures(&self, report: &TestReport) -> TestFigures {
+        let x: Vec<Real> = self.displacement_m.iter().map(|d| 1e3 * d).collect();
+        let f: Vec<Real> = self.force_n.iter().map(|f| f / 1e3).collect();
+        let k = self.stress_per_force();
+        let s: Vec<Real> = self.force_n.iter().map(|f| k * f / 1e6).collect();
+        let x_label = "platen displacement (mm)";
+        TestFigures {
+            stress_strain: Chart {
+                title: format!(
+                    "Brazilian: tensile strength {:.2} MPa (2F/(pi D t))",
+                    report.peak_stress_mpa
+                ),
+                x_label: x_label.into(),
+                y_label: "platen force (kN)".into(),
+                y2_label: Some("2F/(pi D t) (MPa)".into()),
+                legend: LegendPlace::TopLeft,
+                lines: vec![
+                    Line::through("force", &x, &f, 0),
+                    Line::through("nominal stress", &x, &s, 1).on_right_axis(),
+                ],
+            },
+            cracks_title: "Brazilian: cracks".into(),
+            cracks_x_label: x_label.into(),
+            cracks_x: x,
+            cracks_overlay: Vec::new(),
+            cracks_y2_label: None,
+        }
+    }
+
+    /// `None`: the Brazilian test measures a force against a displacement.
+    fn stress_strain(&self) -> Option<StressStrain> {
+        None
     }
 }

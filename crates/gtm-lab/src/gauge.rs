@@ -16,7 +16,7 @@
 //!
 //! [`StrainGauges::zero`] takes the current state as the reference (the start of a test stage).
 
-use crate::extent::CylinderExtent;
+use crate::platens::CylinderExtent;
 use gtm_core::particles::ParticleStore;
 use gtm_core::{GtmError, Real, Result, Vec3};
 
@@ -39,7 +39,7 @@ impl StrainGauges {
     /// one of `sim`, no gauge is empty, the reference lengths are positive. Errors name
     /// `{field}.lower[k]`, ...
     pub(crate) fn check_resumable(&self, field: &str, sim: &gtm_sim::Simulation) -> Result<()> {
-        use crate::samples::check;
+        use crate::sample_log::check;
         check::particles(&format!("{field}.lower"), self.lower.iter().copied(), sim)?;
         check::particles(&format!("{field}.upper"), self.upper.iter().copied(), sim)?;
         check::particles(

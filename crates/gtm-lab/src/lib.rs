@@ -26,6 +26,12 @@
 //! - [`hoek_brown`]: Hoek-Brown envelope (Zhao Eq. 10), its least-squares fits
 //!   ([`fit_hoek_brown`]), the linear σci law ([`fit_linear_threshold`], Eq. 11/13) and
 //!   [`tensile_strength_from_hb`].
+//! - [`protocol`]: the one shape of the four tests: [`LabTest`] (start / advance / finish, a
+//!   resumable state machine), [`LabResult`] (report, `history.csv` columns, figures,
+//!   stress-strain curve), [`Protocol`] (a test with its settings), [`RunningTest`] and
+//!   [`FinishedTest`] (any test), [`run_test`].
+//! - [`outputs`]: what a finished test shows, described for the writers: [`SampleTable`],
+//!   [`TestFigures`], [`StressStrain`].
 //! - [`uniaxial`]: the uniaxial compression protocol ([`run_uniaxial`]).
 //! - [`area`]: the stress area of the uniaxial and tension tests ([`StressArea`]: automatic,
 //!   nominal or fixed).
@@ -37,6 +43,8 @@
 //! - [`report`]: [`TestReport`] (the `summary.json` of one test: peak, moduli, every σci method
 //!   with a named headline, σcd, tensile strength, crack counts per category and class,
 //!   quasi-static warning) and [`EnvelopeReport`] (Hoek-Brown with s = 1 and s free, linear fits).
+//! - [`platens`]: what the protocols put on a specimen: its extent ([`CylinderExtent`]), the
+//!   platen pair, the frictionless wall material, the loading-velocity ramp.
 //! - [`gauge`]: virtual strain gauges on the specimen ([`gauge::StrainGauges`]), away from the
 //!   platens.
 //! - [`units`]: Pa ↔ MPa/GPa.
@@ -48,12 +56,14 @@ pub mod area;
 pub mod brazilian;
 pub mod cracks;
 pub mod curve;
-pub mod extent;
 pub mod gauge;
 pub mod hoek_brown;
 pub mod membrane;
+pub mod outputs;
+pub mod platens;
+pub mod protocol;
 pub mod report;
-mod samples;
+mod sample_log;
 pub mod tension;
 pub mod triaxial;
 pub mod uniaxial;
@@ -78,6 +88,9 @@ pub use hoek_brown::{
     fit_hoek_brown, fit_linear_threshold, tensile_strength_from_hb, HbFitMethod, HbFitMode,
     HbWarning, HoekBrown, HoekBrownFit, LinearFit,
 };
+pub use outputs::{Chart, LegendPlace, Line, SampleTable, StressStrain, TestFigures};
+pub use platens::CylinderExtent;
+pub use protocol::{run_test, FinishedTest, LabResult, LabTest, Protocol, RunningTest};
 pub use report::{
     category_counts_at_steps, pre_peak_quasi_static_ratio, ClassCracks, CrackReport, EnvelopeFits,
     EnvelopePoint, EnvelopeReport, HbFitReport, LinearFitReport, ReportContext, ReportOptions,

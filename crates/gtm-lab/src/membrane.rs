@@ -36,7 +36,7 @@
 //! gave a Poisson's ratio 3 % above the gauge's on the specimen of `tests/elastic.rs`, in the
 //! uniaxial test as well as in the triaxial one: a difference of instruments, not of tests.)
 
-use crate::extent::CylinderExtent;
+use crate::platens::CylinderExtent;
 use gtm_core::particles::ParticleStore;
 use gtm_core::{GtmError, Real, Result, Vec3};
 use std::f64::consts::TAU;
@@ -61,7 +61,7 @@ impl Membrane {
     /// Check a membrane restored from a checkpoint against the simulation `sim`: its members
     /// are particles of `sim` with weights in (0, 1], its reference sizes are positive.
     pub(crate) fn check_resumable(&self, field: &str, sim: &gtm_sim::Simulation) -> Result<()> {
-        use crate::samples::check;
+        use crate::sample_log::check;
         check::particles(
             &format!("{field}.members"),
             self.members.iter().map(|&(i, _)| i),

@@ -112,6 +112,16 @@ impl TestKind {
             TestKind::Brazilian => "brazilian",
         }
     }
+
+    /// The value a test passes to the progress callback of [`crate::LabTest::advance`] is a
+    /// stress in Pa (σ_a; `q = σ1 − σ3` in a triaxial test; σ_t in direct tension), or the
+    /// platen force in N in a Brazilian test: this divisor gives it in MPa, or kN.
+    pub fn sample_value_scale(self) -> f64 {
+        match self {
+            TestKind::Brazilian => 1e3,
+            _ => 1e6,
+        }
+    }
 }
 
 /// Choices of the analysis behind a report.
@@ -598,7 +608,11 @@ impl TestReport {
     }
 
     /// Report of a uniaxial test.
-    pub fn from_uniaxial(r: &UniaxialResult, ctx: &ReportContext, opt: &ReportOptions) -> Self {
+    pub(crate) fn from_uniaxial(
+        r: &UniaxialResult,
+        ctx: &ReportContext,
+        opt: &ReportOptions,
+    ) -> Self {
         let mut rep = base(
             TestKind::Uniaxial,
             ctx,
@@ -617,7 +631,11 @@ impl TestReport {
 
     /// Report of a triaxial test (the analysis is of the axial stage; the cracks include the
     /// hydrostatic stage, whose count is given separately).
-    pub fn from_triaxial(r: &TriaxialResult, ctx: &ReportContext, opt: &ReportOptions) -> Self {
+    pub(crate) fn from_triaxial(
+        r: &TriaxialResult,
+        ctx: &ReportContext,
+        opt: &ReportOptions,
+    ) -> Self {
         let mut rep = base(
             TestKind::Triaxial,
             ctx,
@@ -646,7 +664,7 @@ impl TestReport {
     }
 
     /// Report of a direct tension test: the peak is the tensile strength.
-    pub fn from_tension(r: &TensionResult, ctx: &ReportContext) -> Self {
+    pub(crate) fn from_tension(r: &TensionResult, ctx: &ReportContext) -> Self {
         let mut rep = base(
             TestKind::DirectTension,
             ctx,
@@ -670,7 +688,7 @@ impl TestReport {
     }
 
     /// Report of a Brazilian test: the peak is the indirect tensile strength `2F/(πDt)`.
-    pub fn from_brazilian(r: &BrazilianResult, ctx: &ReportContext) -> Self {
+    pub(crate) fn from_brazilian(r: &BrazilianResult, ctx: &ReportContext) -> Self {
         let mut rep = base(
             TestKind::Brazilian,
             ctx,

@@ -7,7 +7,7 @@
 //!   resultant contact force the specimen exerts on each grip (the grip reaction) and `A0 = π R0²`
 //!   the initial cross-section, `R0 = max(ρ + r)` (the section barely changes before a brittle
 //!   tensile failure); or the nominal section, or a fixed area ([`StressArea`],
-//!   [`TensionRun::start_with_area`]).
+//!   the `stress_area` of [`LabTest::start`]).
 //! * Axial strain, extension-positive: `ε = (ΔL_grips)/L0`, `L0` the initial distance between the
 //!   inner faces of the grips.
 //! * Stops once at least one bond broke and the post-peak stress fell below `stop_fraction` of
@@ -15,8 +15,11 @@
 
 use crate::analysis::QuasiStatic;
 use crate::area::{StressArea, StressAreaUsed};
-use crate::extent::{ramped_speed, CylinderExtent};
-use crate::samples::SampleLog;
+use crate::outputs::{Chart, LegendPlace, Line, SampleTable, StressStrain, TestFigures};
+use crate::platens::{ramped_speed, CylinderExtent};
+use crate::protocol::{LabResult, LabTest};
+use crate::report::{ReportContext, ReportOptions, TestKind, TestReport};
+use crate::sample_log::SampleLog;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::particles::Motion;
@@ -40,6 +43,23 @@ pub struct TensionSettings {
     pub max_steps: u64,
     /// Steps between samples.
     pub sample_interval_steps: u64,
+}
+
+impl TensionSettings {
+    /// Check the settings; errors name `tension.field`.
+    pub fn validate(&self) -> Result<()> {
+        require_positive("tension.grip_thickness_m", self.grip_thickness_m)?;
+        require_positive("tension.grip_speed_m_s", self.grip_speed_m_s)?;
+        require_range("tension.stop_fraction", self.stop_fraction, 0.0, 1.0)?;
+        if self.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "tension.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for TensionSettings {
@@ -91,16 +111,14 @@ pub struct TensionResult {
 
 /// Run a direct tension test along z on the specimen in `sim` (a cylinder about the z axis).
 /// `progress(step, stress_pa)` is called at every sample.
-/// The same as [`TensionRun::start`], [`TensionRun::advance`] to the end and
-/// [`TensionRun::finish`].
+/// The same as [`LabTest::start`] with [`StressArea::Auto`], [`LabTest::advance`] to the end
+/// and [`LabTest::finish`] ([`crate::run_test`]).
 pub fn run_direct_tension(
     sim: &mut Simulation,
     s: &TensionSettings,
-    mut progress: impl FnMut(u64, Real),
+    progress: impl FnMut(u64, Real),
 ) -> Result<TensionResult> {
-    let mut run = TensionRun::start(sim, s)?;
-    while !run.advance(sim, u64::MAX, &mut progress)? {}
-    run.finish()
+    crate::protocol::run_test::<TensionRun>(sim, s, StressArea::Auto, progress)
 }
 
 /// A direct tension test in progress: everything the protocol keeps between two steps,
@@ -122,22 +140,18 @@ pub struct TensionRun {
     stop: Option<StopReason>,
 }
 
-impl TensionRun {
-    /// Check a run restored from a checkpoint against its simulation `sim` (as
-    /// [`crate::UniaxialRun::check_resumable`]): grips on particles of `sim`, positive length
-    /// and area, per-sample series of one length.
+impl LabTest for TensionRun {
+    type Settings = TensionSettings;
+    type Result = TensionResult;
+
+    /// Check a run restored from a checkpoint against its simulation `sim`: valid settings,
+    /// grips on particles of `sim`, positive length and area, per-sample series of one length.
     ///
     /// # Errors
     /// [`GtmError::InvalidInput`] naming the field.
-    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
-        use crate::samples::check;
-        if self.settings.sample_interval_steps == 0 {
-            return Err(GtmError::invalid(
-                "tension.sample_interval_steps",
-                0,
-                "must be at least 1",
-            ));
-        }
+    fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::sample_log::check;
+        self.settings.validate()?;
         check::particles("tension.bottom", self.bottom.iter().copied(), sim)?;
         check::particles("tension.top", self.top.iter().copied(), sim)?;
         check::positive("tension.l0", self.l0)?;
@@ -148,37 +162,15 @@ impl TensionRun {
             &[self.strain.len(), self.stress.len(), n],
         )
     }
-}
 
-impl TensionRun {
-    /// Check the settings and take hold of the grip layers (see [`run_direct_tension`]).
+    /// Check the settings and take hold of the grip layers (see [`run_direct_tension`]); the
+    /// stress is taken over the stress area `stress_area` (constant during the test).
     ///
     /// # Errors
-    /// Invalid settings (named), grips that leave no free length.
-    pub fn start(sim: &mut Simulation, s: &TensionSettings) -> Result<Self> {
-        Self::start_with_area(sim, s, StressArea::Auto)
-    }
-
-    /// [`TensionRun::start`] with the stress area `stress_area` (constant during the test).
-    ///
-    /// # Errors
-    /// Those of [`TensionRun::start`]; an area that cannot be determined or is not positive
-    /// ([`StressArea::resolve`], naming `tension.stress_area`).
-    pub fn start_with_area(
-        sim: &mut Simulation,
-        s: &TensionSettings,
-        stress_area: StressArea,
-    ) -> Result<Self> {
-        require_positive("tension.grip_thickness_m", s.grip_thickness_m)?;
-        require_positive("tension.grip_speed_m_s", s.grip_speed_m_s)?;
-        require_range("tension.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
-        if s.sample_interval_steps == 0 {
-            return Err(GtmError::invalid(
-                "tension.sample_interval_steps",
-                0,
-                "must be at least 1",
-            ));
-        }
+    /// Invalid settings (named), grips that leave no free length; an area that cannot be
+    /// determined or is not positive ([`StressArea::resolve`], naming `tension.stress_area`).
+    fn start(sim: &mut Simulation, s: &TensionSettings, stress_area: StressArea) -> Result<Self> {
+        s.validate()?;
         let p = &sim.particles;
         let n = p.len();
         let ext = CylinderExtent::of(p);
@@ -224,12 +216,17 @@ impl TensionRun {
         })
     }
 
+    /// Steps done so far.
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
     /// Run at most `budget` more steps; returns whether the test has ended (post-peak stop or
     /// `max_steps`).
     ///
     /// # Errors
     /// Those of [`Simulation::step`].
-    pub fn advance(
+    fn advance(
         &mut self,
         sim: &mut Simulation,
         budget: u64,
@@ -278,7 +275,7 @@ impl TensionRun {
     ///
     /// # Errors
     /// Those of [`crate::quasi_static`].
-    pub fn finish(self) -> Result<TensionResult> {
+    fn finish(self, _sim: &mut Simulation) -> Result<TensionResult> {
         let qs = self.log.quasi_static()?;
         let ts = self.stress.iter().copied().fold(0.0, Real::max);
         let log = self.log;
@@ -297,6 +294,73 @@ impl TensionRun {
             quasi_static: qs,
             steps: self.steps,
             stop: self.stop.unwrap_or(StopReason::MaxSteps),
+        })
+    }
+}
+
+impl LabResult for TensionResult {
+    fn kind(&self) -> TestKind {
+        TestKind::DirectTension
+    }
+
+    fn sample_step(&self) -> &[u64] {
+        &self.sample_step
+    }
+
+    fn time_s(&self) -> &[Real] {
+        &self.time_s
+    }
+
+    fn force_means(&self) -> &[(Real, Real)] {
+        &self.force_means
+    }
+
+    /// The report of a direct tension test (the analysis options do not apply).
+    fn report(&self, ctx: &ReportContext, _options: &ReportOptions) -> TestReport {
+        TestReport::from_tension(self, ctx)
+    }
+
+    /// `axial_strain` (extension-positive), `tensile_stress_mpa`.
+    fn history(&self) -> SampleTable {
+        SampleTable {
+            columns: vec!["axial_strain", "tensile_stress_mpa"],
+            rows: (0..self.strain.len())
+                .map(|i| vec![self.strain[i], self.stress_pa[i] / 1e6])
+                .collect(),
+        }
+    }
+
+    /// The tensile stress and the crack counts against the axial strain (percent).
+    fn figures(&self, report: &TestReport) -> TestFigures {
+        let x: Vec<Real> = self.strain.iter().map(|e| 100.0 * e).collect();
+        let y: Vec<Real> = self.stress_pa.iter().map(|s| s / 1e6).collect();
+        let x_label = "axial strain (%, extension)";
+        TestFigures {
+            stress_strain: Chart {
+                title: format!(
+                    "direct tension: tensile strength {:.2} MPa",
+                    report.peak_stress_mpa
+                ),
+                x_label: x_label.into(),
+                y_label: "tensile stress (MPa)".into(),
+                y2_label: None,
+                legend: LegendPlace::None,
+                lines: vec![Line::through("stress", &x, &y, 0)],
+            },
+            cracks_title: "direct tension: cracks".into(),
+            cracks_x_label: x_label.into(),
+            cracks_x: x,
+            cracks_overlay: Vec::new(),
+            cracks_y2_label: None,
+        }
+    }
+
+    fn stress_strain(&self) -> Option<StressStrain> {
+        Some(StressStrain {
+            axial_strain: self.strain.clone(),
+            lateral_strain: Vec::new(),
+            volumetric_strain: Vec::new(),
+            stress_pa: self.stress_pa.clone(),
         })
     }
 }

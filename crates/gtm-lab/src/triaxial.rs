@@ -24,11 +24,18 @@
 //!    `stop_fraction` of its peak, or at `max_steps`.
 
 use crate::analysis::QuasiStatic;
+use crate::area::StressArea;
 use crate::curve::TestCurve;
-use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::gauge::StrainGauges;
 use crate::membrane::Membrane;
-use crate::samples::SampleLog;
+use crate::outputs::{
+    compression_figures, compression_history, compression_stress_strain, SampleTable, StressStrain,
+    TestFigures,
+};
+use crate::platens::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
+use crate::protocol::{LabResult, LabTest};
+use crate::report::{ReportContext, ReportOptions, TestKind, TestReport};
+use crate::sample_log::SampleLog;
 use crate::uniaxial::StopReason;
 use gtm_core::error::{require_non_negative, require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
@@ -99,6 +106,45 @@ impl Confinement {
     }
 }
 
+impl TriaxialSettings {
+    /// Check the settings; errors name `triaxial.field`.
+    pub fn validate(&self) -> Result<()> {
+        require_non_negative("triaxial.confining_stress_pa", self.confining_stress_pa)?;
+        require_positive("triaxial.platen_speed_m_s", self.platen_speed_m_s)?;
+        require_positive("triaxial.servo_max_speed_m_s", self.servo_max_speed_m_s)?;
+        require_range("triaxial.stop_fraction", self.stop_fraction, 0.0, 1.0)?;
+        require_positive("triaxial.hydrostatic_tolerance", self.hydrostatic_tolerance)?;
+        if self.sample_interval_steps == 0 {
+            return Err(GtmError::invalid(
+                "triaxial.sample_interval_steps",
+                0,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// [`TriaxialSettings`] as a test checkpoint holds them: every field, the confinement
+/// included. The settings' own form leaves a wall confinement out (so that `run.ron` and the
+/// study inputs read as before the membrane existed), and a binary checkpoint cannot read a
+/// left-out field back.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "TriaxialSettings")]
+struct StoredSettings {
+    confining_stress_pa: Real,
+    platen_speed_m_s: Real,
+    ramp_steps: u64,
+    servo_max_speed_m_s: Real,
+    hydrostatic_tolerance: Real,
+    hydrostatic_max_steps: u64,
+    stop_fraction: Real,
+    max_steps: u64,
+    sample_interval_steps: u64,
+    wall_modulus_pa: Real,
+    confinement: Confinement,
+}
+
 impl Default for TriaxialSettings {
     fn default() -> Self {
         TriaxialSettings {
@@ -163,21 +209,14 @@ enum Lateral {
 }
 
 /// Run a triaxial test along z (see the module docs). `progress(step, q_pa)` at every sample.
-/// The same as [`TriaxialRun::start`], [`TriaxialRun::advance`] to the end and
-/// [`TriaxialRun::finish`]; the membrane's forces are released whatever the outcome.
+/// The same as [`LabTest::start`], [`LabTest::advance`] to the end and [`LabTest::finish`]
+/// ([`crate::run_test`]); the membrane's forces are released whatever the outcome.
 pub fn run_triaxial(
     sim: &mut Simulation,
     s: &TriaxialSettings,
-    mut progress: impl FnMut(u64, Real),
+    progress: impl FnMut(u64, Real),
 ) -> Result<TriaxialResult> {
-    let mut run = TriaxialRun::start(sim, s)?;
-    let r = (|| {
-        while !run.advance(sim, s, u64::MAX, &mut progress)? {}
-        Ok(())
-    })();
-    run.release(sim);
-    r?;
-    run.finish(s)
+    crate::protocol::run_test::<TriaxialRun>(sim, s, StressArea::Auto, progress)
 }
 
 /// The samples of the axial stage.
@@ -196,12 +235,13 @@ struct AxialStage {
     steps: u64,
 }
 
-/// A triaxial test in progress (hydrostatic or axial stage): everything the protocol keeps
-/// between two steps, serialisable so that a long test can be checkpointed with its
-/// [`Simulation`] and resumed with the result of an uninterrupted one. The settings are not
-/// part of it: every call takes the settings the run was started with.
+/// A triaxial test in progress (hydrostatic or axial stage): its settings and everything the
+/// protocol keeps between two steps, serialisable so that a long test can be checkpointed with
+/// its [`Simulation`] and resumed with the result of an uninterrupted one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TriaxialRun {
+    #[serde(with = "StoredSettings")]
+    settings: TriaxialSettings,
     lateral: Lateral,
     gauges: StrainGauges,
     bottom: usize,
@@ -219,16 +259,19 @@ fn plane_z(w: &Wall) -> Real {
     }
 }
 
-impl TriaxialRun {
-    /// Check a run restored from a checkpoint against its simulation `sim` (as
-    /// [`crate::UniaxialRun::check_resumable`]): the platens and the lateral wall are walls of
-    /// `sim`, the membrane and the gauges lie on its particles, the axial stage's series have
-    /// one length.
+impl LabTest for TriaxialRun {
+    type Settings = TriaxialSettings;
+    type Result = TriaxialResult;
+
+    /// Check a run restored from a checkpoint against its simulation `sim`: valid settings,
+    /// the platens and the lateral wall are walls of `sim`, the membrane and the gauges lie on
+    /// its particles, the axial stage's series have one length.
     ///
     /// # Errors
     /// [`GtmError::InvalidInput`] naming the field.
-    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
-        use crate::samples::check;
+    fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::sample_log::check;
+        self.settings.validate()?;
         check::wall("triaxial.bottom", self.bottom, sim)?;
         check::wall("triaxial.top", self.top, sim)?;
         match &self.lateral {
@@ -256,26 +299,17 @@ impl TriaxialRun {
         }
         Ok(())
     }
-}
 
-impl TriaxialRun {
     /// Check the settings, place the confinement, the platens and the gauges (module docs).
+    /// σ1 is carried by the section of the confinement: `stress_area` must be
+    /// [`StressArea::Auto`].
     ///
     /// # Errors
-    /// Invalid settings (named), a specimen the gauges or the membrane cannot be put on.
-    pub fn start(sim: &mut Simulation, s: &TriaxialSettings) -> Result<Self> {
-        require_non_negative("triaxial.confining_stress_pa", s.confining_stress_pa)?;
-        require_positive("triaxial.platen_speed_m_s", s.platen_speed_m_s)?;
-        require_positive("triaxial.servo_max_speed_m_s", s.servo_max_speed_m_s)?;
-        require_range("triaxial.stop_fraction", s.stop_fraction, 0.0, 1.0)?;
-        require_positive("triaxial.hydrostatic_tolerance", s.hydrostatic_tolerance)?;
-        if s.sample_interval_steps == 0 {
-            return Err(GtmError::invalid(
-                "triaxial.sample_interval_steps",
-                0,
-                "must be at least 1",
-            ));
-        }
+    /// Invalid settings (named), another stress area (naming `stress_area`), a specimen the
+    /// gauges or the membrane cannot be put on.
+    fn start(sim: &mut Simulation, s: &TriaxialSettings, stress_area: StressArea) -> Result<Self> {
+        s.validate()?;
+        crate::protocol::own_stress_area("triaxial", stress_area)?;
         let ext = CylinderExtent::of(&sim.particles);
         let (centre, zmin, zmax, rho_max) = (ext.centre, ext.z_min, ext.z_max, ext.radius);
         let gauges = StrainGauges::new(&sim.particles, &ext, 0.5, "triaxial.gauge")?;
@@ -306,6 +340,7 @@ impl TriaxialRun {
         let (bottom, top) = add_platens(sim, centre, zmin, zmax, servo, wm);
         sim.invalidate();
         let run = TriaxialRun {
+            settings: *s,
             lateral,
             gauges,
             bottom,
@@ -315,67 +350,35 @@ impl TriaxialRun {
             axial: None,
             stop: None,
         };
-        run.confine(sim, s)?;
+        run.confine(sim)?;
         Ok(run)
     }
 
     /// Steps done so far, hydrostatic and axial.
-    pub fn steps(&self) -> u64 {
+    fn steps(&self) -> u64 {
         self.hydro + self.axial.as_ref().map_or(0, |a| a.steps)
     }
 
-    /// Apply σ3 (membrane) and return the confining stress on the lateral surface.
-    fn confine(&self, sim: &mut Simulation, s: &TriaxialSettings) -> Result<Real> {
-        match &self.lateral {
-            Lateral::Wall(w) => Ok(sim.walls[*w].stress()),
-            Lateral::Membrane(m) => {
-                let (zb, zt) = (
-                    plane_z(&sim.walls[self.bottom]),
-                    plane_z(&sim.walls[self.top]),
-                );
-                let applied = m.apply(&mut sim.particles, zb, zt, s.confining_stress_pa)?;
-                // No cylinder to take the platen area from: π R_m².
-                let r = m.radius(&sim.particles);
-                for w in [self.bottom, self.top] {
-                    sim.walls[w].area = WallArea::Fixed(std::f64::consts::PI * r * r);
-                }
-                Ok(applied)
-            }
-        }
-    }
-
-    /// Radius that carries σ1.
-    fn radius(&self, sim: &Simulation) -> Real {
-        match &self.lateral {
-            Lateral::Wall(w) => match sim.walls[*w].shape {
-                WallShape::CylinderInside { radius, .. } => radius,
-                _ => 0.0,
-            },
-            Lateral::Membrane(m) => m.radius(&sim.particles),
-        }
-    }
-
-    /// Zero the membrane's forces (a no-op with the wall). [`run_triaxial`] does it at the end;
-    /// a caller driving [`TriaxialRun::advance`] itself does it once the test is over.
-    pub fn release(&self, sim: &mut Simulation) {
+    /// Zero the membrane's forces (a no-op with the wall).
+    fn release(&self, sim: &mut Simulation) {
         if let Lateral::Membrane(m) = &self.lateral {
             m.release(&mut sim.particles);
         }
     }
 
-    /// Run at most `budget` more steps with the settings `s` the run was started with; returns
-    /// whether the test has ended (post-peak stop or `max_steps`).
+    /// Run at most `budget` more steps; returns whether the test has ended (post-peak stop or
+    /// `max_steps`).
     ///
     /// # Errors
     /// Those of [`Simulation::step`], and `triaxial.hydrostatic_max_steps` when the hydrostatic
     /// stage does not settle.
-    pub fn advance(
+    fn advance(
         &mut self,
         sim: &mut Simulation,
-        s: &TriaxialSettings,
         budget: u64,
         progress: &mut impl FnMut(u64, Real),
     ) -> Result<bool> {
+        let s = self.settings;
         let (bottom, top) = (self.bottom, self.top);
         let s3 = s.confining_stress_pa;
         let mut done = 0u64;
@@ -386,7 +389,7 @@ impl TriaxialRun {
             done += 1;
             let mut settled = false;
             if self.hydro % s.sample_interval_steps == 0 {
-                let sl = self.confine(sim, s)?;
+                let sl = self.confine(sim)?;
                 let ok = [sl, sim.walls[bottom].stress(), sim.walls[top].stress()]
                     .iter()
                     .all(|&st| (st - s3).abs() <= s.hydrostatic_tolerance * s3.max(1.0));
@@ -395,7 +398,7 @@ impl TriaxialRun {
             if settled {
                 self.begin_axial(sim);
             } else if self.hydro >= s.hydrostatic_max_steps {
-                let sl = self.confine(sim, s)?;
+                let sl = self.confine(sim)?;
                 return Err(GtmError::invalid(
                     "triaxial.hydrostatic_max_steps",
                     s.hydrostatic_max_steps,
@@ -436,7 +439,7 @@ impl TriaxialRun {
             let f = 0.5 * (sim.walls[bottom].force.z.abs() + sim.walls[top].force.z.abs());
             let sigma1 = f / area;
             let (ga, gl) = self.gauges.read(&sim.particles);
-            let conf = self.confine(sim, s)?;
+            let conf = self.confine(sim)?;
             let Some(a) = self.axial.as_mut() else {
                 break;
             };
@@ -465,36 +468,13 @@ impl TriaxialRun {
         Ok(self.stop.is_some())
     }
 
-    /// The hydrostatic stage has settled: hold the platens and zero the axial-stage gauges.
-    fn begin_axial(&mut self, sim: &mut Simulation) {
-        for w in [self.bottom, self.top] {
-            sim.walls[w].motion = WallMotion::Velocity {
-                velocity_m_s: Vec3::ZERO,
-            };
-        }
-        let h0 = plane_z(&sim.walls[self.top]) - plane_z(&sim.walls[self.bottom]);
-        let rw0 = self.radius(sim);
-        self.gauges.zero(&sim.particles);
-        self.axial = Some(AxialStage {
-            h0,
-            rw0,
-            ea: Vec::new(),
-            el: Vec::new(),
-            s1: Vec::new(),
-            q: Vec::new(),
-            conf: Vec::new(),
-            log: SampleLog::new(sim),
-            gauge_ea: Vec::new(),
-            gauge_el: Vec::new(),
-            steps: 0,
-        });
-    }
-
-    /// The result of the test, with the settings `s` it was run with.
+    /// Release the membrane and return the result of the test.
     ///
     /// # Errors
     /// The axial stage has not started, or has no sample yet.
-    pub fn finish(self, s: &TriaxialSettings) -> Result<TriaxialResult> {
+    fn finish(self, sim: &mut Simulation) -> Result<TriaxialResult> {
+        self.release(sim);
+        let s = &self.settings;
         let s3 = s.confining_stress_pa;
         let Some(a) = self.axial else {
             return Err(GtmError::invalid(
@@ -542,5 +522,101 @@ impl TriaxialRun {
             quasi_static: qs,
             stop: self.stop.unwrap_or(StopReason::MaxSteps),
         })
+    }
+}
+
+impl TriaxialRun {
+    /// Apply σ3 (membrane) and return the confining stress on the lateral surface.
+    fn confine(&self, sim: &mut Simulation) -> Result<Real> {
+        let s = &self.settings;
+        match &self.lateral {
+            Lateral::Wall(w) => Ok(sim.walls[*w].stress()),
+            Lateral::Membrane(m) => {
+                let (zb, zt) = (
+                    plane_z(&sim.walls[self.bottom]),
+                    plane_z(&sim.walls[self.top]),
+                );
+                let applied = m.apply(&mut sim.particles, zb, zt, s.confining_stress_pa)?;
+                // No cylinder to take the platen area from: π R_m².
+                let r = m.radius(&sim.particles);
+                for w in [self.bottom, self.top] {
+                    sim.walls[w].area = WallArea::Fixed(std::f64::consts::PI * r * r);
+                }
+                Ok(applied)
+            }
+        }
+    }
+
+    /// Radius that carries σ1.
+    fn radius(&self, sim: &Simulation) -> Real {
+        match &self.lateral {
+            Lateral::Wall(w) => match sim.walls[*w].shape {
+                WallShape::CylinderInside { radius, .. } => radius,
+                _ => 0.0,
+            },
+            Lateral::Membrane(m) => m.radius(&sim.particles),
+        }
+    }
+
+    /// The hydrostatic stage has settled: hold the platens and zero the axial-stage gauges.
+    fn begin_axial(&mut self, sim: &mut Simulation) {
+        for w in [self.bottom, self.top] {
+            sim.walls[w].motion = WallMotion::Velocity {
+                velocity_m_s: Vec3::ZERO,
+            };
+        }
+        let h0 = plane_z(&sim.walls[self.top]) - plane_z(&sim.walls[self.bottom]);
+        let rw0 = self.radius(sim);
+        self.gauges.zero(&sim.particles);
+        self.axial = Some(AxialStage {
+            h0,
+            rw0,
+            ea: Vec::new(),
+            el: Vec::new(),
+            s1: Vec::new(),
+            q: Vec::new(),
+            conf: Vec::new(),
+            log: SampleLog::new(sim),
+            gauge_ea: Vec::new(),
+            gauge_el: Vec::new(),
+            steps: 0,
+        });
+    }
+}
+
+impl LabResult for TriaxialResult {
+    fn kind(&self) -> TestKind {
+        TestKind::Triaxial
+    }
+
+    fn sample_step(&self) -> &[u64] {
+        &self.sample_step
+    }
+
+    fn time_s(&self) -> &[Real] {
+        &self.time_s
+    }
+
+    fn force_means(&self) -> &[(Real, Real)] {
+        &self.force_means
+    }
+
+    fn report(&self, ctx: &ReportContext, options: &ReportOptions) -> TestReport {
+        TestReport::from_triaxial(self, ctx, options)
+    }
+
+    /// The columns of a compression test, with the confining stress the lateral confinement
+    /// measured.
+    fn history(&self) -> SampleTable {
+        compression_history(&self.curve, &self.gauge_curve, &self.confinement_pa)
+    }
+
+    fn figures(&self, report: &TestReport) -> TestFigures {
+        let title = format!("triaxial, sigma3 = {} MPa", report.confining_stress_mpa);
+        compression_figures(&self.curve, &title, report)
+    }
+
+    fn stress_strain(&self) -> Option<StressStrain> {
+        Some(compression_stress_strain(&self.curve))
     }
 }

@@ -5,7 +5,7 @@
 //!   constant `platen_speed_m_s` each.
 //! * Axial stress `σ_a = ½(|F_top,z| + |F_bottom,z|) / A`, over the **current** cross-section
 //!   `A = π (R0 (1 − ε_l))²` of a cylinder of initial radius `R0 = max(ρ + r)` by default, or of
-//!   the nominal radius, or a fixed area ([`StressArea`], [`UniaxialRun::start_with_area`]).
+//!   the nominal radius, or a fixed area ([`StressArea`], the `stress_area` of [`LabTest::start`]).
 //! * Axial strain `ε_a = (H0 − H)/H0` from the platen gap `H`.
 //! * Lateral strain, contraction-positive: `ε_l = −⟨(ρ − ρ0)/ρ0⟩` over the **surface particles of
 //!   the mid-height band** (centres within `band_fraction · H0/2` of mid-height and within
@@ -22,9 +22,15 @@
 use crate::analysis::QuasiStatic;
 use crate::area::{AreaRule, StressArea, StressAreaUsed};
 use crate::curve::TestCurve;
-use crate::extent::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
 use crate::gauge::StrainGauges;
-use crate::samples::SampleLog;
+use crate::outputs::{
+    compression_figures, compression_history, compression_stress_strain, SampleTable, StressStrain,
+    TestFigures,
+};
+use crate::platens::{add_platens, frictionless_wall, ramped_speed, CylinderExtent};
+use crate::protocol::{LabResult, LabTest};
+use crate::report::{ReportContext, ReportOptions, TestKind, TestReport};
+use crate::sample_log::SampleLog;
 use gtm_core::error::{require_positive, require_range};
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::walls::WallShape;
@@ -125,16 +131,14 @@ pub struct UniaxialResult {
 /// Run a uniaxial compression test along z on the specimen in `sim` (a cylinder about the z axis
 /// through the centroid of the particles). Platens are added as two new walls; other walls are
 /// left as they are (remove the vessel before calling). `progress(step, stress_pa)` is called at
-/// every sample. The same as [`UniaxialRun::start`], [`UniaxialRun::advance`] to the end and
-/// [`UniaxialRun::finish`].
+/// every sample. The same as [`LabTest::start`] with [`StressArea::Auto`], [`LabTest::advance`]
+/// to the end and [`LabTest::finish`] ([`crate::run_test`]).
 pub fn run_uniaxial(
     sim: &mut Simulation,
     s: &UniaxialSettings,
-    mut progress: impl FnMut(u64, Real),
+    progress: impl FnMut(u64, Real),
 ) -> Result<UniaxialResult> {
-    let mut run = UniaxialRun::start(sim, s)?;
-    while !run.advance(sim, u64::MAX, &mut progress)? {}
-    run.finish()
+    crate::protocol::run_test::<UniaxialRun>(sim, s, StressArea::Auto, progress)
 }
 
 /// A uniaxial test in progress: everything the protocol keeps between two steps. It is
@@ -162,15 +166,18 @@ pub struct UniaxialRun {
     stop: Option<StopReason>,
 }
 
-impl UniaxialRun {
+impl LabTest for UniaxialRun {
+    type Settings = UniaxialSettings;
+    type Result = UniaxialResult;
+
     /// Check a run restored from a checkpoint against its simulation `sim` before it goes on:
     /// valid settings, platens that are walls of `sim`, gauges on its particles, per-sample
     /// series of one length. Errors name the field (`uniaxial.top`, `gauges.lower[3]`).
     ///
     /// # Errors
     /// [`GtmError::InvalidInput`] naming the field.
-    pub fn check_resumable(&self, sim: &Simulation) -> Result<()> {
-        use crate::samples::check;
+    fn check_resumable(&self, sim: &Simulation) -> Result<()> {
+        use crate::sample_log::check;
         self.settings.validate()?;
         check::wall("uniaxial.bottom", self.bottom, sim)?;
         check::wall("uniaxial.top", self.top, sim)?;
@@ -190,28 +197,15 @@ impl UniaxialRun {
             ],
         )
     }
-}
 
-impl UniaxialRun {
-    /// Check the settings, place the platens and the gauges (see [`run_uniaxial`]); the stress
-    /// area is [`StressArea::Auto`].
+    /// Check the settings, place the platens and the gauges (see [`run_uniaxial`]); σ_a is
+    /// taken over the stress area `area`.
     ///
     /// # Errors
-    /// Invalid settings (named), a specimen of fewer than two particles, gauges with no particle.
-    pub fn start(sim: &mut Simulation, s: &UniaxialSettings) -> Result<Self> {
-        Self::start_with_area(sim, s, StressArea::Auto)
-    }
-
-    /// [`UniaxialRun::start`] with the stress area `area`.
-    ///
-    /// # Errors
-    /// Those of [`UniaxialRun::start`]; an area that cannot be determined or is not positive
-    /// ([`StressArea::resolve`], naming `uniaxial.stress_area`).
-    pub fn start_with_area(
-        sim: &mut Simulation,
-        s: &UniaxialSettings,
-        area: StressArea,
-    ) -> Result<Self> {
+    /// Invalid settings (named), a specimen of fewer than two particles, gauges with no
+    /// particle; an area that cannot be determined or is not positive ([`StressArea::resolve`],
+    /// naming `uniaxial.stress_area`).
+    fn start(sim: &mut Simulation, s: &UniaxialSettings, area: StressArea) -> Result<Self> {
         s.validate()?;
         let p = &sim.particles;
         if p.len() < 2 {
@@ -251,7 +245,7 @@ impl UniaxialRun {
     }
 
     /// Steps done so far.
-    pub fn steps(&self) -> u64 {
+    fn steps(&self) -> u64 {
         self.steps
     }
 
@@ -261,7 +255,7 @@ impl UniaxialRun {
     ///
     /// # Errors
     /// Those of [`Simulation::step`].
-    pub fn advance(
+    fn advance(
         &mut self,
         sim: &mut Simulation,
         budget: u64,
@@ -322,7 +316,7 @@ impl UniaxialRun {
     ///
     /// # Errors
     /// A curve that cannot be formed (no sample yet).
-    pub fn finish(self) -> Result<UniaxialResult> {
+    fn finish(self, _sim: &mut Simulation) -> Result<UniaxialResult> {
         let qs = self.log.quasi_static()?;
         let log = self.log;
         let curve = TestCurve::new(self.ea, self.el, self.sa, 0.0, log.cracks)?;
@@ -346,5 +340,40 @@ impl UniaxialRun {
             initial_radius_m: self.r0,
             stress_area: self.area.used(&self.area_rule, self.r0, true),
         })
+    }
+}
+
+impl LabResult for UniaxialResult {
+    fn kind(&self) -> TestKind {
+        TestKind::Uniaxial
+    }
+
+    fn sample_step(&self) -> &[u64] {
+        &self.sample_step
+    }
+
+    fn time_s(&self) -> &[Real] {
+        &self.time_s
+    }
+
+    fn force_means(&self) -> &[(Real, Real)] {
+        &self.force_means
+    }
+
+    fn report(&self, ctx: &ReportContext, options: &ReportOptions) -> TestReport {
+        TestReport::from_uniaxial(self, ctx, options)
+    }
+
+    /// The columns of a compression test, with a confining stress of 0.
+    fn history(&self) -> SampleTable {
+        compression_history(&self.curve, &self.gauge_curve, &vec![0.0; self.curve.len()])
+    }
+
+    fn figures(&self, report: &TestReport) -> TestFigures {
+        compression_figures(&self.curve, "uniaxial", report)
+    }
+
+    fn stress_strain(&self) -> Option<StressStrain> {
+        Some(compression_stress_strain(&self.curve))
     }
 }

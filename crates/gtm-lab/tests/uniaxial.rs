@@ -14,7 +14,7 @@ use gtm_lab::{
     run_brazilian, run_triaxial, BrazilianRun, BrazilianSettings, Confinement, DiscAxis,
     TensionRun, TriaxialRun, TriaxialSettings,
 };
-use gtm_lab::{StressBasis, UniaxialRun, UniaxialSettings};
+use gtm_lab::{LabTest, StressArea, StressBasis, UniaxialRun, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
 use gtm_sim::{BondChoice, SimSettings, Simulation};
 
@@ -141,7 +141,7 @@ fn a_uniaxial_test_resumed_from_a_checkpoint_gives_the_same_result() {
     let mut a = specimen();
     let whole = run_uniaxial(&mut a, &settings, |_, _| {}).unwrap();
     let mut b = specimen();
-    let mut run = UniaxialRun::start(&mut b, &settings).unwrap();
+    let mut run = UniaxialRun::start(&mut b, &settings, StressArea::Auto).unwrap();
     let half = whole.steps / 2 + 7;
     assert!(!run.advance(&mut b, half, &mut |_, _| {}).unwrap());
     assert_eq!(run.steps(), half);
@@ -151,7 +151,7 @@ fn a_uniaxial_test_resumed_from_a_checkpoint_gives_the_same_result() {
     let mut b = Simulation::from_checkpoint(&sim_bytes).unwrap();
     let mut run: UniaxialRun = bincode::deserialize(&run_bytes).unwrap();
     while !run.advance(&mut b, 1000, &mut |_, _| {}).unwrap() {}
-    let resumed = run.finish().unwrap();
+    let resumed = run.finish(&mut b).unwrap();
     assert_eq!(resumed.steps, whole.steps);
     assert_eq!(resumed.stop, whole.stop);
     assert!(resumed.curve == whole.curve, "the curves differ");
@@ -181,21 +181,16 @@ fn a_triaxial_test_resumed_from_checkpoints_gives_the_same_result() {
     let mut a = specimen();
     let whole = run_triaxial(&mut a, &settings, |_, _| {}).unwrap();
     let mut b = specimen();
-    let mut run = TriaxialRun::start(&mut b, &settings).unwrap();
+    let mut run = TriaxialRun::start(&mut b, &settings, StressArea::Auto).unwrap();
     for budget in [whole.hydrostatic_steps / 2, whole.steps / 2] {
-        assert!(!run
-            .advance(&mut b, &settings, budget, &mut |_, _| {})
-            .unwrap());
+        assert!(!run.advance(&mut b, budget, &mut |_, _| {}).unwrap());
         let (sim_bytes, run_bytes) = (b.checkpoint().unwrap(), bincode::serialize(&run).unwrap());
         b = Simulation::from_checkpoint(&sim_bytes).unwrap();
         run = bincode::deserialize(&run_bytes).unwrap();
     }
-    while !run
-        .advance(&mut b, &settings, 1000, &mut |_, _| {})
-        .unwrap()
-    {}
-    run.release(&mut b);
-    let resumed = run.finish(&settings).unwrap();
+    while !run.advance(&mut b, 1000, &mut |_, _| {}).unwrap() {}
+    // The settings travel with the run; finishing releases the membrane.
+    let resumed = run.finish(&mut b).unwrap();
     assert_eq!(resumed.hydrostatic_steps, whole.hydrostatic_steps);
     assert_eq!(resumed.steps, whole.steps);
     assert_eq!(resumed.stop, whole.stop);
@@ -228,13 +223,13 @@ fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() 
     let mut a = specimen();
     let whole = run_direct_tension(&mut a, &t, |_, _| {}).unwrap();
     let mut b = specimen();
-    let mut run = TensionRun::start(&mut b, &t).unwrap();
+    let mut run = TensionRun::start(&mut b, &t, StressArea::Auto).unwrap();
     assert!(!run
         .advance(&mut b, whole.steps / 2, &mut |_, _| {})
         .unwrap());
     let (mut b, mut run) = roundtrip(b, run);
     while !run.advance(&mut b, 500, &mut |_, _| {}).unwrap() {}
-    let resumed = run.finish().unwrap();
+    let resumed = run.finish(&mut b).unwrap();
     assert_eq!(resumed.steps, whole.steps);
     assert_eq!(resumed.stress_pa, whole.stress_pa);
     assert_eq!(resumed.strain, whole.strain);
@@ -243,13 +238,13 @@ fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() 
     let mut a = disc();
     let whole = run_brazilian(&mut a, &bz, |_, _| {}).unwrap();
     let mut b = disc();
-    let mut run = BrazilianRun::start(&mut b, &bz).unwrap();
+    let mut run = BrazilianRun::start(&mut b, &bz, StressArea::Auto).unwrap();
     assert!(!run
         .advance(&mut b, whole.steps / 2, &mut |_, _| {})
         .unwrap());
     let (mut b, mut run) = roundtrip(b, run);
     while !run.advance(&mut b, 500, &mut |_, _| {}).unwrap() {}
-    let resumed = run.finish().unwrap();
+    let resumed = run.finish(&mut b).unwrap();
     assert_eq!(resumed.steps, whole.steps);
     assert_eq!(resumed.force_n, whole.force_n);
     assert_eq!(resumed.tensile_strength_pa, whole.tensile_strength_pa);

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_lab::{BrazilianRun, TensionRun, TriaxialRun, UniaxialRun};
+use gtm_lab::{LabTest, RunningTest};
 use gtm_sim::{envelope, Simulation};
 use serde::{Deserialize, Serialize};
 
@@ -43,15 +43,6 @@ pub fn checkpoint_path(dir: &Path) -> PathBuf {
     dir.with_file_name(format!("{name}.checkpoint.bin"))
 }
 
-/// The state of the protocol in a checkpoint.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub(crate) enum RunState {
-    Uniaxial(UniaxialRun),
-    Triaxial(TriaxialRun),
-    Tension(TensionRun),
-    Brazilian(BrazilianRun),
-}
-
 /// What a checkpoint holds: the inputs it was written for, the simulation, the protocol state
 /// and what the run directory needs from the start of the test.
 #[derive(Debug, Serialize, Deserialize)]
@@ -60,7 +51,8 @@ pub(crate) struct TestCheckpoint {
     pub inputs: String,
     /// [`Simulation::checkpoint`] bytes.
     pub sim: Vec<u8>,
-    pub run: RunState,
+    /// The protocol state, its settings included.
+    pub run: RunningTest,
     pub cracks0: usize,
     pub initial: Vec<Vec3>,
     pub t_start: Real,
@@ -79,10 +71,10 @@ pub(crate) fn inputs_of(record: &RunRecord) -> Result<String> {
     })
 }
 
-/// Magic of a test checkpoint file (format version 2: the stress-area rule of the uniaxial and
-/// tension runs), in the envelope of
-/// [`gtm_sim::envelope`].
-pub const TEST_CHECKPOINT_MAGIC: &[u8; 8] = b"GTMLAB02";
+/// Magic of a test checkpoint file, in the envelope of [`gtm_sim::envelope`]. Format version
+/// 3: the triaxial run holds its settings (version 2: the stress-area rule of the uniaxial and
+/// tension runs).
+pub const TEST_CHECKPOINT_MAGIC: &[u8; 8] = b"GTMLAB03";
 
 pub(crate) fn write(path: &Path, ck: &TestCheckpoint) -> Result<()> {
     let bytes = envelope::encode(TEST_CHECKPOINT_MAGIC, ck, &path.display().to_string())?;
@@ -196,13 +188,7 @@ impl TestCheckpoint {
                 "must be a finite number >= 0".into(),
             ));
         }
-        match &self.run {
-            RunState::Uniaxial(r) => r.check_resumable(sim),
-            RunState::Triaxial(r) => r.check_resumable(sim),
-            RunState::Tension(r) => r.check_resumable(sim),
-            RunState::Brazilian(r) => r.check_resumable(sim),
-        }
-        .map_err(|e| match e {
+        self.run.check_resumable(sim).map_err(|e| match e {
             GtmError::InvalidInput {
                 field,
                 value,
@@ -234,7 +220,11 @@ pub(crate) struct Saver {
 
 impl Saver {
     /// Write a checkpoint of `sim` and the protocol state if `interval_s` has passed.
-    pub fn maybe_save(&mut self, sim: &Simulation, state: impl FnOnce() -> RunState) -> Result<()> {
+    pub fn maybe_save(
+        &mut self,
+        sim: &Simulation,
+        state: impl FnOnce() -> RunningTest,
+    ) -> Result<()> {
         if self.last.elapsed().as_secs_f64() < self.interval_s {
             return Ok(());
         }
@@ -269,8 +259,8 @@ mod tests {
     use gtm_core::material::Material;
     use gtm_core::particles::ParticleStore;
     use gtm_lab::{
-        BrazilianSettings, Confinement, DiscAxis, TensionSettings, TriaxialSettings,
-        UniaxialSettings,
+        BrazilianSettings, Confinement, DiscAxis, Protocol, StressArea, TensionSettings, TestKind,
+        TriaxialSettings, UniaxialSettings,
     };
     use gtm_sim::SimSettings;
     use std::sync::Arc;
@@ -358,7 +348,7 @@ mod tests {
         envelope::encode(b"GTMTEST0", v, "state").unwrap()[envelope::HEADER_LEN..].to_vec()
     }
 
-    fn checkpoint_of(sim: &Simulation, run: RunState) -> Vec<u8> {
+    fn checkpoint_of(sim: &Simulation, run: RunningTest) -> Vec<u8> {
         let ck = TestCheckpoint {
             inputs: INPUTS.into(),
             sim: sim.checkpoint().unwrap(),
@@ -373,62 +363,40 @@ mod tests {
     }
 
     /// One checkpoint per protocol (and the triaxial test with a lateral wall), 600 steps in
-    /// (the triaxial ones in their hydrostatic stage).
+    /// (the triaxial ones in their hydrostatic stage, as this small specimen settles slowly).
     fn corpus() -> Vec<Vec<u8>> {
         let base = cylinder();
-        let mut out = Vec::new();
-        let mut sim = base.clone();
-        let mut r = UniaxialRun::start(&mut sim, &uniaxial()).unwrap();
-        r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
-        out.push(checkpoint_of(&sim, RunState::Uniaxial(r)));
-        for confinement in [Confinement::Membrane, Confinement::Wall] {
-            let s = TriaxialSettings {
-                confinement,
+        let protocols = [
+            Protocol::Uniaxial(uniaxial()),
+            Protocol::Triaxial(triaxial()),
+            Protocol::Triaxial(TriaxialSettings {
+                confinement: Confinement::Wall,
                 ..triaxial()
-            };
-            let mut sim = base.clone();
-            let mut r = TriaxialRun::start(&mut sim, &s).unwrap();
-            // Still in the hydrostatic stage (this small specimen settles slowly).
-            r.advance(&mut sim, &s, 600, &mut |_, _| {}).unwrap();
-            out.push(checkpoint_of(&sim, RunState::Triaxial(r)));
-        }
-        let mut sim = base.clone();
-        let mut r = TensionRun::start(&mut sim, &tension()).unwrap();
-        r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
-        out.push(checkpoint_of(&sim, RunState::Tension(r)));
-        let mut sim = base;
-        let mut r = BrazilianRun::start(&mut sim, &brazilian()).unwrap();
-        r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
-        out.push(checkpoint_of(&sim, RunState::Brazilian(r)));
-        out
+            }),
+            Protocol::DirectTension(tension()),
+            Protocol::Brazilian(brazilian()),
+        ];
+        protocols
+            .iter()
+            .map(|p| {
+                let mut sim = base.clone();
+                let mut r = p.start(&mut sim, StressArea::Auto).unwrap();
+                r.advance(&mut sim, 600, &mut |_, _| {}).unwrap();
+                checkpoint_of(&sim, r)
+            })
+            .collect()
     }
 
     /// Decode, resume three steps, finish: `Ok` or a clear error.
     fn resume(bytes: &[u8]) -> Result<()> {
         let (ck, mut sim) = decode(bytes, "fuzz.checkpoint.bin", INPUTS)?;
-        let mut progress = |_: u64, _: Real| {};
-        match ck.run {
-            RunState::Uniaxial(mut r) => {
-                r.advance(&mut sim, 3, &mut progress)?;
-                r.finish().map(|_| ())
-            }
-            RunState::Triaxial(mut r) => {
-                // The settings come from the inputs, which the checkpoint must match.
-                let s = triaxial();
-                let out = r.advance(&mut sim, &s, 3, &mut progress);
-                r.release(&mut sim);
-                out?;
-                r.finish(&s).map(|_| ())
-            }
-            RunState::Tension(mut r) => {
-                r.advance(&mut sim, 3, &mut progress)?;
-                r.finish().map(|_| ())
-            }
-            RunState::Brazilian(mut r) => {
-                r.advance(&mut sim, 3, &mut progress)?;
-                r.finish().map(|_| ())
-            }
+        let mut run = ck.run;
+        let out = run.advance(&mut sim, 3, &mut |_, _| {});
+        if let Err(e) = out {
+            run.release(&mut sim);
+            return Err(e);
         }
+        run.finish(&mut sim).map(|_| ())
     }
 
     fn run(inputs: usize) {
@@ -455,13 +423,13 @@ mod tests {
             .map(|ck| (ck.sim.clone(), ck.initial.clone()))
             .collect();
         let with_state: Arc<Check> = Arc::new(move |b: &[u8]| {
-            let run: RunState = envelope::decode_payload(b, "run state")?;
-            // The checkpoint of the same protocol (the first one for another).
-            let k = match &run {
-                RunState::Uniaxial(_) => 0,
-                RunState::Triaxial(_) => 1,
-                RunState::Tension(_) => 3,
-                RunState::Brazilian(_) => 4,
+            let run: RunningTest = envelope::decode_payload(b, "run state")?;
+            // The checkpoint of the same protocol.
+            let k = match run.kind() {
+                TestKind::Uniaxial => 0,
+                TestKind::Triaxial => 1,
+                TestKind::DirectTension => 3,
+                TestKind::Brazilian => 4,
             };
             let ck = TestCheckpoint {
                 inputs: INPUTS.into(),
@@ -531,6 +499,6 @@ mod tests {
         let e = decode(b"GTMSIM01", "x.checkpoint.bin", INPUTS)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("not a GTMLAB02 file"), "{e}");
+        assert!(e.contains("not a GTMLAB03 file"), "{e}");
     }
 }

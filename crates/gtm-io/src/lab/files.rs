@@ -6,10 +6,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use gtm_core::contact::BreakMode;
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_lab::{category_counts_at_steps, report::class_name, CrackCategory};
+use gtm_lab::{category_counts_at_steps, report::class_name, CrackCategory, LabResult};
 use gtm_sim::{BondLaw, CrackRecord, Simulation};
 
-use super::Outcome;
 use crate::atomic::{io_err, write_atomic};
 use crate::history::HistoryWriter;
 use crate::particles_csv::fmt_real;
@@ -191,116 +190,29 @@ fn ratio((fu, fc): (Real, Real)) -> Real {
     }
 }
 
-/// `history.csv`: one row per sample (see the module docs of [`crate::lab`]). Compression:
-/// `axial_strain, lateral_strain, volumetric_strain` (contraction-positive; from the platens
-/// and, in a triaxial test, the lateral wall), `axial_stress_mpa`, `confining_stress_mpa` (the
-/// stress the lateral wall measures; 0 in a uniaxial test), `deviatoric_stress_mpa` (σ1 − the
-/// target σ3), `gauge_axial_strain, gauge_lateral_strain` (the strain gauges on the specimen,
-/// `gtm_lab::gauge`). Direct tension:
-/// `axial_strain` (extension-positive), `tensile_stress_mpa`. Brazilian:
-/// `platen_displacement_mm`, `platen_force_kn`, `nominal_tensile_stress_mpa` (`2F/(πDt)`).
-pub(crate) fn write_history(path: &Path, o: &Outcome, cracks: &[CrackRecord]) -> Result<()> {
-    let mut cols: Vec<&str> = vec!["time_s", "step"];
-    let mut rows: Vec<Vec<Real>> = Vec::new();
-    let (steps, times) = (o.sample_step(), o.time_s());
+/// `history.csv`: one row per sample (see the module docs of [`crate::lab`]): `time_s`, `step`,
+/// the test's own columns ([`LabResult::history`]), the cumulative crack counts
+/// ([`HISTORY_CRACK_COLUMNS`]) and `unbalanced_ratio`.
+pub(crate) fn write_history(path: &Path, o: &impl LabResult, cracks: &[CrackRecord]) -> Result<()> {
+    let (steps, times, means) = (o.sample_step(), o.time_s(), o.force_means());
+    let own = o.history();
     let counts = category_counts_at_steps(cracks, steps);
-    let mut push = |i: usize, own: &[Real], means: (Real, Real)| {
-        let mut r = vec![times[i], steps[i] as Real];
-        r.extend_from_slice(own);
-        let c = counts[i];
-        r.push(c.iter().sum::<u64>() as Real);
-        r.extend(c.iter().map(|&x| x as Real));
-        r.push(ratio(means));
-        rows.push(r);
-    };
-    match o {
-        Outcome::Uniaxial(r) => {
-            cols.extend([
-                "axial_strain",
-                "lateral_strain",
-                "volumetric_strain",
-                "axial_stress_mpa",
-                "confining_stress_mpa",
-                "deviatoric_stress_mpa",
-                "gauge_axial_strain",
-                "gauge_lateral_strain",
-            ]);
-            let (c, g) = (&r.curve, &r.gauge_curve);
-            for (i, ev) in c.volumetric_strain().into_iter().enumerate() {
-                let s = c.axial_stress_pa()[i] / 1e6;
-                push(
-                    i,
-                    &[
-                        c.axial_strain()[i],
-                        c.lateral_strain()[i],
-                        ev,
-                        s,
-                        0.0,
-                        s,
-                        g.axial_strain()[i],
-                        g.lateral_strain()[i],
-                    ],
-                    r.force_means[i],
-                );
-            }
-        }
-        Outcome::Triaxial(r) => {
-            cols.extend([
-                "axial_strain",
-                "lateral_strain",
-                "volumetric_strain",
-                "axial_stress_mpa",
-                "confining_stress_mpa",
-                "deviatoric_stress_mpa",
-                "gauge_axial_strain",
-                "gauge_lateral_strain",
-            ]);
-            let (c, g) = (&r.curve, &r.gauge_curve);
-            let ev = c.volumetric_strain();
-            let q = c.deviatoric_stress_pa();
-            for i in 0..c.len() {
-                push(
-                    i,
-                    &[
-                        c.axial_strain()[i],
-                        c.lateral_strain()[i],
-                        ev[i],
-                        c.axial_stress_pa()[i] / 1e6,
-                        r.confinement_pa[i] / 1e6,
-                        q[i] / 1e6,
-                        g.axial_strain()[i],
-                        g.lateral_strain()[i],
-                    ],
-                    r.force_means[i],
-                );
-            }
-        }
-        Outcome::Tension(r) => {
-            cols.extend(["axial_strain", "tensile_stress_mpa"]);
-            for i in 0..r.strain.len() {
-                push(i, &[r.strain[i], r.stress_pa[i] / 1e6], r.force_means[i]);
-            }
-        }
-        Outcome::Brazilian(r) => {
-            cols.extend([
-                "platen_displacement_mm",
-                "platen_force_kn",
-                "nominal_tensile_stress_mpa",
-            ]);
-            let k = 2.0 / (std::f64::consts::PI * r.diameter_m * r.thickness_m);
-            for i in 0..r.force_n.len() {
-                push(
-                    i,
-                    &[
-                        r.displacement_m[i] * 1e3,
-                        r.force_n[i] / 1e3,
-                        k * r.force_n[i] / 1e6,
-                    ],
-                    r.force_means[i],
-                );
-            }
-        }
-    }
+    let rows: Vec<Vec<Real>> = own
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(i, values)| {
+            let mut r = vec![times[i], steps[i] as Real];
+            r.extend_from_slice(values);
+            let c = counts[i];
+            r.push(c.iter().sum::<u64>() as Real);
+            r.extend(c.iter().map(|&x| x as Real));
+            r.push(ratio(means[i]));
+            r
+        })
+        .collect();
+    let mut cols: Vec<&str> = vec!["time_s", "step"];
+    cols.extend(own.columns);
     cols.extend(HISTORY_CRACK_COLUMNS);
     cols.push("unbalanced_ratio");
     let mut w = HistoryWriter::create(path, &cols)?;
@@ -425,7 +337,7 @@ fn write_crack_vtu(path: &Path, cracks: &[&CrackRecord]) -> Result<()> {
 /// `class_tag`.
 pub(crate) fn write_crack_frames(
     dir: &Path,
-    o: &Outcome,
+    o: &impl LabResult,
     cracks: &[CrackRecord],
     frames: usize,
     t_end: Real,

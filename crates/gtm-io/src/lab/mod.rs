@@ -69,10 +69,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use gtm_core::{GtmError, Real, Result};
+pub use gtm_lab::Protocol;
 use gtm_lab::{
-    BrazilianResult, BrazilianRun, BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport,
-    ReportContext, ReportOptions, StressArea, TensionResult, TensionRun, TensionSettings,
-    TestReport, TriaxialResult, TriaxialRun, TriaxialSettings, UniaxialResult, UniaxialRun,
+    BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport, LabResult, LabTest, ReportContext,
+    ReportOptions, StressArea, TensionSettings, TestKind, TestReport, TriaxialSettings,
     UniaxialSettings,
 };
 use gtm_sim::{SimSettings, Simulation};
@@ -83,41 +83,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::atomic::{write_json_atomic, write_ron_atomic};
 use crate::lock::RunLock;
-
-/// A test protocol with its settings (SI units), as recorded in `run.ron`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Protocol {
-    /// Uniaxial compression.
-    Uniaxial(UniaxialSettings),
-    /// Triaxial compression.
-    Triaxial(TriaxialSettings),
-    /// Direct tension.
-    DirectTension(TensionSettings),
-    /// Brazilian disc.
-    Brazilian(BrazilianSettings),
-}
-
-impl Protocol {
-    /// Name used in outputs: `uniaxial`, `triaxial`, `direct_tension`, `brazilian`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Protocol::Uniaxial(_) => "uniaxial",
-            Protocol::Triaxial(_) => "triaxial",
-            Protocol::DirectTension(_) => "direct_tension",
-            Protocol::Brazilian(_) => "brazilian",
-        }
-    }
-
-    /// The step budget of the loading stage.
-    pub fn max_steps(&self) -> u64 {
-        match self {
-            Protocol::Uniaxial(s) => s.max_steps,
-            Protocol::Triaxial(s) => s.max_steps,
-            Protocol::DirectTension(s) => s.max_steps,
-            Protocol::Brazilian(s) => s.max_steps,
-        }
-    }
-}
 
 /// Progress of a lab job, for progress bars.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -252,18 +217,20 @@ impl LabJob {
         let Some(pf) = &self.particles else {
             return Ok(());
         };
-        let (field, advice) = match protocol {
-            Protocol::Triaxial(_) => (
+        let (field, advice) = if protocol.kind() == TestKind::Triaxial {
+            (
                 "--particles",
                 "the triaxial test takes sigma1 over the section of the confining cylinder about \
                  z, which needs a cylinder of particles",
-            ),
-            _ if !self.stress_area.is_auto() => return Ok(()),
-            _ => (
+            )
+        } else if !self.stress_area.is_auto() {
+            return Ok(());
+        } else {
+            (
                 "--stress-area",
                 "give the area (--stress-area <mm2>), or --stress-area nominal with \
                  --diameter-mm",
-            ),
+            )
         };
         check_round(&specimen.sim.particles, &pf.path, field, advice)
     }
@@ -376,35 +343,6 @@ pub struct TestRun {
     pub specimen: CacheOutcome,
 }
 
-/// The result of a protocol, any test.
-#[derive(Debug, Clone)]
-pub(crate) enum Outcome {
-    Uniaxial(UniaxialResult),
-    Triaxial(TriaxialResult),
-    Tension(TensionResult),
-    Brazilian(BrazilianResult),
-}
-
-impl Outcome {
-    fn sample_step(&self) -> &[u64] {
-        match self {
-            Outcome::Uniaxial(r) => &r.sample_step,
-            Outcome::Triaxial(r) => &r.sample_step,
-            Outcome::Tension(r) => &r.sample_step,
-            Outcome::Brazilian(r) => &r.sample_step,
-        }
-    }
-
-    fn time_s(&self) -> &[Real] {
-        match self {
-            Outcome::Uniaxial(r) => &r.time_s,
-            Outcome::Triaxial(r) => &r.time_s,
-            Outcome::Tension(r) => &r.time_s,
-            Outcome::Brazilian(r) => &r.time_s,
-        }
-    }
-}
-
 /// Contact-class names indexed by tag.
 pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
     let n = classes
@@ -455,19 +393,6 @@ pub fn run_test_in_dir(
         st.record_cracks = true;
         st
     });
-    if !record.stress_area.is_auto()
-        && matches!(protocol, Protocol::Triaxial(_) | Protocol::Brazilian(_))
-    {
-        return Err(GtmError::invalid(
-            "--stress-area",
-            format!("{:?}", record.stress_area),
-            format!(
-                "the {} test has its own area (the confining wall's section; the disc's 2F/(pi D \
-                 t)); only the uniaxial and direct tension tests take a stress area",
-                protocol.name()
-            ),
-        ));
-    }
     let ck_path = checkpoint_path(dir);
     let inputs = checkpoint::inputs_of(&record)?;
     let mut sim = sim.clone();
@@ -519,53 +444,16 @@ pub fn run_test_in_dir(
     };
     // Steps between two looks at the checkpoint clock.
     const CHUNK: u64 = 1000;
-    let outcome = match protocol {
-        Protocol::Uniaxial(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Uniaxial(r)) => r,
-                _ => UniaxialRun::start_with_area(&mut sim, s, record.stress_area)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Uniaxial(run.clone()))?;
-            }
-            Outcome::Uniaxial(run.finish()?)
-        }
-        Protocol::Triaxial(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Triaxial(r)) => r,
-                _ => TriaxialRun::start(&mut sim, s)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, s, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Triaxial(run.clone()))?;
-            }
-            run.release(&mut sim);
-            Outcome::Triaxial(run.finish(s)?)
-        }
-        Protocol::DirectTension(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Tension(r)) => r,
-                _ => TensionRun::start_with_area(&mut sim, s, record.stress_area)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Tension(run.clone()))?;
-            }
-            Outcome::Tension(run.finish()?)
-        }
-        Protocol::Brazilian(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Brazilian(r)) => r,
-                _ => BrazilianRun::start(&mut sim, s)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e3);
-            while !run.advance(&mut sim, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Brazilian(run.clone()))?;
-            }
-            Outcome::Brazilian(run.finish()?)
-        }
+    let mut run = match resumed_run {
+        Some(run) => run,
+        None => protocol.start(&mut sim, record.stress_area)?,
     };
+    let scale = protocol.kind().sample_value_scale();
+    let mut sample = |k: u64, v: Real| on_sample(k, v, scale);
+    while !run.advance(&mut sim, CHUNK, &mut sample)? {
+        saver.maybe_save(&sim, || run.clone())?;
+    }
+    let outcome = run.finish(&mut sim)?;
     let run_time_s = elapsed_before + clock.elapsed().as_secs_f64();
     progress(LabProgress::Writing { dir });
     let cracks = &sim.cracks[cracks0..];
@@ -578,12 +466,7 @@ pub fn run_test_in_dir(
         simulated_time_s: sim.time - t_start,
         dt_s: sim.dt,
     };
-    let report = match &outcome {
-        Outcome::Uniaxial(r) => TestReport::from_uniaxial(r, &ctx, options),
-        Outcome::Triaxial(r) => TestReport::from_triaxial(r, &ctx, options),
-        Outcome::Tension(r) => TestReport::from_tension(r, &ctx),
-        Outcome::Brazilian(r) => TestReport::from_brazilian(r, &ctx),
-    };
+    let report = outcome.report(&ctx, options);
     let tmp = stage.path();
     write_json_atomic(&tmp.join("summary.json"), &report)?;
     files::write_history(&tmp.join("history.csv"), &outcome, cracks)?;

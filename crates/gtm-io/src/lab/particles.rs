@@ -13,7 +13,7 @@
 //!   mineral's `E_c`, `k_c`, μ_c for the frictional contacts that form later.
 //! * **Geometry.** The tests load the particles along z, between platens on the lowest and the
 //!   highest particle surface, about the axis through the middle of the particles' bounding box
-//!   ([`gtm_lab::extent::CylinderExtent`]). The recorded cylinder (the nominal size) is
+//!   ([`gtm_lab::platens::CylinderExtent`]). The recorded cylinder (the nominal size) is
 //!   `--diameter-mm` × `--height-mm` when given, otherwise the bounding cylinder of the
 //!   particles: diameter `2 max(ρ + r)`, height `max(z + r) − min(z − r)`.
 //! * **Stress area.** The automatic area `π R0²`, `R0 = max(ρ + r)`, is only meaningful on a
@@ -25,7 +25,7 @@
 use std::path::{Path, PathBuf};
 
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_lab::extent::CylinderExtent;
+use gtm_lab::platens::CylinderExtent;
 use gtm_texture::{PackedSpecimen, Rock, Specimen, Vessel};
 use serde::{Deserialize, Serialize};
 

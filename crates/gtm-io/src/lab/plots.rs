@@ -4,12 +4,12 @@ use std::path::Path;
 
 use gtm_core::{Real, Result};
 use gtm_lab::{
-    category_counts_at_steps, CrackCategory, EnvelopeFits, EnvelopeReport, HbFitReport, TestReport,
+    category_counts_at_steps, Chart, CrackCategory, EnvelopeFits, EnvelopeReport, HbFitReport,
+    LabResult, LegendPlace, Line, TestReport,
 };
 use gtm_sim::{CrackRecord, Simulation};
 use gtm_texture::Rock;
 
-use super::Outcome;
 use crate::plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
 
 const W: usize = 1000;
@@ -18,14 +18,6 @@ const H: usize = 700;
 /// A horizontal line at `y` across `[x0, x1]`.
 fn hline(name: String, y: Real, x0: Real, x1: Real, c: usize) -> Series {
     Series::new(name, vec![(x0, y), (x1, y)], colour(c), SeriesStyle::Line)
-}
-
-fn extent(v: &[Real]) -> (Real, Real) {
-    v.iter()
-        .filter(|x| x.is_finite())
-        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &x| {
-            (a.min(x), b.max(x))
-        })
 }
 
 /// The crack plot: cumulative counts per category and in total against `x`.
@@ -62,162 +54,60 @@ fn crack_plot(
     p
 }
 
-/// `stress_strain.png` and `cracks.png` of a test run.
-pub(crate) fn test_plots(
-    dir: &Path,
-    o: &Outcome,
-    cracks: &[CrackRecord],
-    rep: &TestReport,
-) -> Result<()> {
-    let steps = o.sample_step();
-    match o {
-        Outcome::Uniaxial(r) => compression_plots(dir, &r.curve, steps, cracks, rep, "uniaxial"),
-        Outcome::Triaxial(r) => compression_plots(
-            dir,
-            &r.curve,
-            steps,
-            cracks,
-            rep,
-            &format!("triaxial, sigma3 = {} MPa", rep.confining_stress_mpa),
-        ),
-        Outcome::Tension(r) => {
-            let x: Vec<Real> = r.strain.iter().map(|e| 100.0 * e).collect();
-            let y: Vec<Real> = r.stress_pa.iter().map(|s| s / 1e6).collect();
-            LinePlot::new(
-                format!(
-                    "direct tension: tensile strength {:.2} MPa",
-                    rep.peak_stress_mpa
-                ),
-                "axial strain (%, extension)",
-                "tensile stress (MPa)",
-            )
-            .legend(Legend::None)
-            .with(Series::from_xy(
-                "stress",
-                &x,
-                &y,
-                colour(0),
-                SeriesStyle::Line,
-            ))
-            .write_png(&dir.join("stress_strain.png"), W, H)?;
-            crack_plot(
-                "direct tension: cracks",
-                "axial strain (%, extension)",
-                &x,
-                steps,
-                cracks,
-            )
-            .write_png(&dir.join("cracks.png"), W, H)
-        }
-        Outcome::Brazilian(r) => {
-            let x: Vec<Real> = r.displacement_m.iter().map(|d| 1e3 * d).collect();
-            let f: Vec<Real> = r.force_n.iter().map(|f| f / 1e3).collect();
-            let k = 2.0 / (std::f64::consts::PI * r.diameter_m * r.thickness_m);
-            let s: Vec<Real> = r.force_n.iter().map(|f| k * f / 1e6).collect();
-            LinePlot::new(
-                format!(
-                    "Brazilian: tensile strength {:.2} MPa (2F/(pi D t))",
-                    rep.peak_stress_mpa
-                ),
-                "platen displacement (mm)",
-                "platen force (kN)",
-            )
-            .y2_label("2F/(pi D t) (MPa)")
-            .legend(Legend::TopLeft)
-            .with(Series::from_xy(
-                "force",
-                &x,
-                &f,
-                colour(0),
-                SeriesStyle::Line,
-            ))
-            .with(
-                Series::from_xy("nominal stress", &x, &s, colour(1), SeriesStyle::Line)
-                    .on_right_axis(),
-            )
-            .write_png(&dir.join("stress_strain.png"), W, H)?;
-            crack_plot(
-                "Brazilian: cracks",
-                "platen displacement (mm)",
-                &x,
-                steps,
-                cracks,
-            )
-            .write_png(&dir.join("cracks.png"), W, H)
-        }
+/// A [`LinePlot`] of the chart `c`.
+fn line_plot(c: &Chart) -> LinePlot {
+    let legend = match c.legend {
+        LegendPlace::None => Legend::None,
+        LegendPlace::TopLeft => Legend::TopLeft,
+        LegendPlace::BottomLeft => Legend::BottomLeft,
+    };
+    let mut p =
+        LinePlot::new(c.title.as_str(), c.x_label.as_str(), c.y_label.as_str()).legend(legend);
+    if let Some(l) = &c.y2_label {
+        p = p.y2_label(l.as_str());
+    }
+    c.lines.iter().fold(p, |p, l| p.with(series(l)))
+}
+
+/// The [`Series`] of the line `l`.
+fn series(l: &Line) -> Series {
+    let s = Series::new(
+        l.name.clone(),
+        l.points.clone(),
+        colour(l.colour),
+        SeriesStyle::Line,
+    );
+    if l.right_axis {
+        s.on_right_axis()
+    } else {
+        s
     }
 }
 
-fn compression_plots(
+/// `stress_strain.png` and `cracks.png` of a test run, as the test describes them
+/// ([`LabResult::figures`]).
+pub(crate) fn test_plots(
     dir: &Path,
-    c: &gtm_lab::TestCurve,
-    steps: &[u64],
+    o: &impl LabResult,
     cracks: &[CrackRecord],
     rep: &TestReport,
-    title: &str,
 ) -> Result<()> {
-    let pct = |v: &[Real]| -> Vec<Real> { v.iter().map(|e| 100.0 * e).collect() };
-    let ea = pct(c.axial_strain());
-    let el = pct(c.lateral_strain());
-    let ev = pct(&c.volumetric_strain());
-    let s: Vec<Real> = c.axial_stress_pa().iter().map(|s| s / 1e6).collect();
-    let (lo, _) = extent(&el);
-    let (lo2, _) = extent(&ev);
-    let (_, hi) = extent(&ea);
-    let (x0, x1) = (lo.min(lo2).min(0.0), hi.max(0.0));
-    let mut p = LinePlot::new(
-        format!("{title}: peak {:.1} MPa", rep.peak_stress_mpa),
-        "strain (%, contraction positive)",
-        "axial stress sigma1 (MPa)",
-    )
-    .legend(Legend::BottomLeft)
-    .with(Series::from_xy(
-        "axial",
-        &ea,
-        &s,
-        colour(0),
-        SeriesStyle::Line,
-    ))
-    .with(Series::from_xy(
-        "lateral",
-        &el,
-        &s,
-        colour(1),
-        SeriesStyle::Line,
-    ))
-    .with(Series::from_xy(
-        "volumetric",
-        &ev,
-        &s,
-        colour(2),
-        SeriesStyle::Line,
-    ));
-    if let (Some(ci), Some(m)) = (
-        rep.crack_initiation_stress_mpa,
-        rep.crack_initiation_method.as_deref(),
-    ) {
-        p = p.with(hline(
-            format!("sigma_ci {ci:.1} MPa ({})", m.replace('_', " ")),
-            ci,
-            x0,
-            x1,
-            3,
-        ));
-    }
-    if let Some(cd) = rep.crack_damage_stress_mpa {
-        p = p.with(hline(format!("sigma_cd {cd:.1} MPa"), cd, x0, x1, 4));
-    }
-    p.write_png(&dir.join("stress_strain.png"), W, H)?;
-    crack_plot(
-        &format!("{title}: cracks"),
-        "axial strain (%)",
-        &ea,
-        steps,
+    let f = o.figures(rep);
+    line_plot(&f.stress_strain).write_png(&dir.join("stress_strain.png"), W, H)?;
+    let mut p = crack_plot(
+        &f.cracks_title,
+        &f.cracks_x_label,
+        &f.cracks_x,
+        o.sample_step(),
         cracks,
-    )
-    .with(Series::from_xy("axial stress", &ea, &s, colour(5), SeriesStyle::Line).on_right_axis())
-    .y2_label("axial stress (MPa)")
-    .write_png(&dir.join("cracks.png"), W, H)
+    );
+    for l in &f.cracks_overlay {
+        p = p.with(series(l));
+    }
+    if let Some(l) = &f.cracks_y2_label {
+        p = p.y2_label(l.as_str());
+    }
+    p.write_png(&dir.join("cracks.png"), W, H)
 }
 
 fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {

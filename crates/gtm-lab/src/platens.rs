@@ -1,5 +1,6 @@
-//! Pieces shared by the protocols: the extent of a cylindrical specimen about the z axis, the
-//! platen pair, and the loading-velocity ramp.
+//! What the protocols put on a specimen: the platen pair, the frictionless wall material of
+//! platens and confining walls, the loading-velocity ramp, and the extent of a cylindrical
+//! specimen about the z axis that places them.
 
 use gtm_core::material::ContactMaterial;
 use gtm_core::particles::ParticleStore;
