@@ -47,8 +47,8 @@ use crate::cases::{
 use crate::executor::{partition, Study, StudyCase};
 use crate::output::{num, write_text, Table};
 use anyhow::{anyhow, bail, Context, Result};
-use gtm_io::lab::{class_names, Protocol};
 use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
+use gtm_jobs::lab::{class_names, Protocol};
 use gtm_texture::{
     apply_texture, pack, single_mineral_specimen, PackedSpecimen, Rock, SpecimenSpec,
 };

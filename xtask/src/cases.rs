@@ -3,19 +3,19 @@
 //!
 //! All the code that drives `gtm_lab` for the studies lives here, so that it can be switched to
 //! other job functions in one place. It uses
-//! * [`gtm_io::lab::specimen_cached`]: the specimen cache (`<results>/cache/specimens/`, keyed
+//! * [`gtm_jobs::lab::specimen_cached`]: the specimen cache (`<results>/cache/specimens/`, keyed
 //!   by [`gtm_texture::cache_key`]), shared by every study, so cases that differ only in the
 //!   protocol (the convergence study, the confining stresses of one seed) generate it once;
 //! * the protocols [`gtm_lab::run_uniaxial`], [`gtm_lab::run_direct_tension`],
 //!   [`gtm_lab::run_triaxial`], called directly rather than through
-//!   [`gtm_io::lab::run_test_in_dir`]: a study keeps the numbers, the curve and the state checks of
+//!   [`gtm_jobs::lab::run_test_in_dir`]: a study keeps the numbers, the curve and the state checks of
 //!   a test (energy balance, finiteness, displacements), not its full run directory;
 //! * [`TestReport`] (`gtm_lab::report`) for the analysis, so a test in a study reports exactly
 //!   what `gtm ucs`/`gtm tension`/`gtm triaxial` write into `summary.json`.
 
 use anyhow::{Context, Result};
 use gtm_core::GtmError;
-use gtm_io::lab::{class_names, specimen_cached, CacheOutcome, Protocol};
+use gtm_jobs::lab::{class_names, specimen_cached, CacheOutcome, Protocol};
 use gtm_lab::{
     run_direct_tension, run_triaxial, run_uniaxial, ReportContext, ReportOptions, TensionSettings,
     TestReport, TriaxialSettings, UniaxialSettings,

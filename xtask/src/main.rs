@@ -183,7 +183,7 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
 const BENCHES: &[(&str, &str)] = &[
     ("gtm-geom", "neighbour"),
     ("gtm-sim", "step"),
-    ("gtm-io", "lab_step"),
+    ("gtm-jobs", "lab_step"),
 ];
 
 fn main() -> Result<()> {

@@ -37,7 +37,7 @@ use crate::cases::{
 use crate::executor::{Study, StudyCase};
 use crate::output::{num, sci, write_csv, write_text, Table};
 use anyhow::Result;
-use gtm_io::lab::{class_names, Protocol};
+use gtm_jobs::lab::{class_names, Protocol};
 use gtm_texture::Rock;
 use serde::{Deserialize, Serialize};
 use std::path::Path;

@@ -25,8 +25,8 @@ use crate::cases::{
 use crate::executor::{partition, Failures, Study, StudyCase};
 use crate::output::{num, slope, write_csv, write_text, Stat, Table};
 use anyhow::{anyhow, Result};
-use gtm_io::lab::Protocol;
 use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
+use gtm_jobs::lab::Protocol;
 use gtm_lab::{Confinement, EnvelopePoint, EnvelopeReport, TriaxialSettings};
 use gtm_texture::Rock;
 use serde::{Deserialize, Serialize};

@@ -1,13 +1,13 @@
 //! The lab subcommands (`gtm specimen`, `ucs`, `triaxial`, `tension`, `brazilian`, `envelope`):
 //! their arguments, progress bars and printed tables. The jobs themselves are in
-//! `gtm_io::lab`.
+//! `gtm_jobs::lab`.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use gtm_io::lab::{
+use gtm_jobs::lab::{
     checkpoint_path, mineral_index, run_brazilian_job, run_envelope_job, run_specimen_job,
     run_tension_job, run_triaxial_job, run_ucs_job, Checkpointing, EnvelopeRun, LabJob,
     LabProgress, ParticleFile, SpecimenRun, TestRun,

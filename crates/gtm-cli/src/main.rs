@@ -1,5 +1,5 @@
-//! `gtm`: the command-line tool. One subcommand per job; the work is done in `gtm-io`
-//! (`gtm_io::runner`, `gtm_io::lab`), this file and `lab.rs` only parse arguments, show progress
+//! `gtm`: the command-line tool. One subcommand per job; the work is done in `gtm-jobs`
+//! (`gtm_jobs::runner`, `gtm_jobs::lab`), this file and `lab.rs` only parse arguments, show progress
 //! and print results.
 
 mod lab;
@@ -138,7 +138,7 @@ fn run(cli: Cli) -> Result<()> {
                 )?
                 .progress_chars("=> "),
             );
-            let result = gtm_io::run_scene_file(
+            let result = gtm_jobs::run_scene_file(
                 &scene,
                 &out,
                 &mut |step, max| {
@@ -230,7 +230,7 @@ fn run(cli: Cli) -> Result<()> {
             loading,
         } => lab::envelope(&common, &loading, &confining_mpa, confinement),
         Job::Check { scene } => {
-            let c = gtm_io::check_scene_file(&scene)?;
+            let c = gtm_jobs::check_scene_file(&scene)?;
             println!(
                 "{}: ok, {} particles (radius {:.4e} to {:.4e} m), walls [{}], dt {:.3e} s (critical {:.3e} s){}",
                 c.scene,

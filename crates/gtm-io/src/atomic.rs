@@ -16,7 +16,7 @@ use serde::Serialize;
 static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Build a [`GtmError::Io`] for `path` from an I/O error and a description of the operation.
-pub(crate) fn io_err(path: &Path, what: &str, e: impl std::fmt::Display) -> GtmError {
+pub fn io_err(path: &Path, what: &str, e: impl std::fmt::Display) -> GtmError {
     GtmError::Io {
         path: path.display().to_string(),
         message: format!("{what}: {e}"),

@@ -1,11 +1,12 @@
 //! `gtm-io`: the file formats of gtm. Scene files (RON), particle CSV, results (CSV/JSON), VTK
-//! files for ParaView; atomic writes; running a scene into an output directory.
+//! files for ParaView; atomic writes. It depends on the simulation crates only (not on
+//! `gtm-texture` or `gtm-lab`): reading a CSV does not pull in the lab. The jobs that write run
+//! directories (`gtm run`, the lab tests) are in `gtm-jobs`.
 //!
 //! * [`atomic`]: write to a temporary file, fsync, rename ([`write_atomic`],
 //!   [`write_json_atomic`], [`write_ron_atomic`]). Every finished result file goes through it.
 //! * [`fuzz`]: the deterministic mutation fuzzer every reader is run through
-//!   (`tests/fuzz.rs`).
-//! * [`lock`]: one process per run directory ([`lock::RunLock`], `<dir>.lock` beside it).
+//!   (`gtm-jobs/tests/fuzz.rs`, and the unit tests of the readers above this crate).
 //! * [`fault`]: the fault points (`GTM_FAULT`) of the tests that kill a run from outside.
 //! * [`particles_csv`]: the sphere exchange format with other DEM codes (`x,y,z,r` in metres),
 //!   bit-exact round trip.
@@ -15,14 +16,7 @@
 //!   [`read_csv_table`].
 //! * [`scene`]: the RON scene file ([`load_scene`], [`parse_scene`], [`Scene::validate`]) and
 //!   [`build_simulation`].
-//! * [`lab`]: the lab jobs ([`lab::run_ucs_job`], [`lab::run_triaxial_job`],
-//!   [`lab::run_tension_job`], [`lab::run_brazilian_job`], [`lab::run_envelope_job`],
-//!   [`lab::run_specimen_job`]): a cached textured specimen ([`lab::specimen_cached`]), a
-//!   virtual test, and one run directory with `summary.json`, `history.csv`, `cracks.csv`, VTU
-//!   frames with `.pvd` indexes, PNG plots and `run.ron`.
-//! * [`runner`]: [`run_scene`], the `gtm run` job: `run.ron`, `history.csv`, `.vtu` frames with a
-//!   `.pvd` index, `checkpoint.bin`, `particles.csv` and `summary.json` in one directory, with
-//!   resume from the checkpoint.
+//! * [`test_util`] (tests, or the `test-util` feature): a temporary directory removed on drop.
 //!
 //! Everything is SI; column and array names carry their unit (`time_s`, `axial_stress_pa`).
 //! All errors are [`gtm_core::GtmError`]: [`GtmError::Io`](gtm_core::GtmError::Io) names the
@@ -35,11 +29,8 @@ pub mod atomic;
 pub mod fault;
 pub mod fuzz;
 pub mod history;
-pub mod lab;
-pub mod lock;
 pub mod particles_csv;
 pub mod plot;
-pub mod runner;
 pub mod scene;
 pub mod vtk;
 
@@ -49,17 +40,15 @@ pub use particles_csv::{
     parse_packing_csv, parse_particles_csv, read_packing_csv, read_particles_csv,
     write_particles_csv, PARTICLES_CSV_HEADER,
 };
-pub use runner::{
-    check_scene_file, run_scene, run_scene_file, RunOutputs, RunSummary, SceneCheck, StopReason,
-};
 pub use scene::{build_simulation, load_scene, parse_scene, Scene};
 pub use vtk::{
     write_discs_vtu, write_points_vtu, write_points_vtu_with, PointData, PvdIndex, VtuEncoding,
 };
 
-/// Helpers shared by the unit tests.
-#[cfg(test)]
-pub(crate) mod test_util {
+/// Helpers shared by the unit tests of this crate and of the crates above it (feature
+/// `test-util`).
+#[cfg(any(test, feature = "test-util"))]
+pub mod test_util {
     use std::path::{Path, PathBuf};
     use std::sync::atomic::{AtomicU64, Ordering};
 

@@ -300,7 +300,7 @@ fn heavy_overlap(spheres: &[(Vec3, Real)]) -> Option<(usize, usize)> {
 ///
 /// Uses plain decimal notation for moderate magnitudes and scientific notation (`1.5e-7`) for
 /// very small or very large ones; both are Rust's shortest round-trip representations.
-pub(crate) fn fmt_real(out: &mut String, v: Real) {
+pub fn fmt_real(out: &mut String, v: Real) {
     let a = v.abs();
     // `write!` into a String cannot fail.
     if v == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use gtm_io::lab::{class_names, run_test_in_dir, run_ucs_job, LabJob, Protocol, RunRecord};
+use gtm_jobs::lab::{class_names, run_test_in_dir, run_ucs_job, LabJob, Protocol, RunRecord};
 use gtm_lab::{ReportOptions, TensionSettings, UniaxialSettings};
 use gtm_texture::rock::LAC_DU_BONNET_RON;
 use gtm_texture::{Rock, SpecimenSpec, Vessel};

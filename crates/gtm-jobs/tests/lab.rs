@@ -6,12 +6,12 @@
 
 use std::path::{Path, PathBuf};
 
-use gtm_io::lab::{
+use gtm_io::read_csv_table;
+use gtm_jobs::lab::{
     checkpoint_path, class_names, run_brazilian_job, run_specimen_job, run_test_in_dir,
     run_triaxial_job, run_ucs_job, specimen_cached, triaxial_dir_name, CacheOutcome, Checkpointing,
     LabJob, LabProgress, Protocol, RunRecord, CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS,
 };
-use gtm_io::read_csv_table;
 use gtm_lab::{
     BrazilianSettings, ReportOptions, TensionSettings, TestReport, TriaxialSettings,
     UniaxialSettings,
@@ -237,7 +237,7 @@ fn ucs_job_and_tension_write_consistent_run_directories() {
 }
 
 type JobFn<'a> =
-    &'a dyn Fn(&LabJob, &mut dyn FnMut(LabProgress)) -> gtm_core::Result<gtm_io::lab::TestRun>;
+    &'a dyn Fn(&LabJob, &mut dyn FnMut(LabProgress)) -> gtm_core::Result<gtm_jobs::lab::TestRun>;
 
 /// Run a test job whole; run it again killed half-way (a panic in the progress callback), which
 /// must leave its checkpoint (`run_dir(out_dir)` + `.checkpoint.bin`) behind; check that `other`

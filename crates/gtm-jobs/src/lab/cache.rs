@@ -27,7 +27,7 @@ use gtm_texture::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::write_atomic;
+use gtm_io::atomic::write_atomic;
 
 /// Version of the cache file layout (bumped when it changes).
 pub const CACHE_FORMAT: u32 = 3;

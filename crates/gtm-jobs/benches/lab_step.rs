@@ -21,8 +21,8 @@ use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criteri
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
-use gtm_io::lab::specimen_cached;
 use gtm_io::particles_csv::{read_particles_csv, write_particles_csv};
+use gtm_jobs::lab::specimen_cached;
 use gtm_lab::{UniaxialRun, UniaxialSettings};
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;

@@ -1,4 +1,5 @@
-//! Every reader of `gtm-io` through the mutation fuzzer of [`gtm_io::fuzz`]: scene RON (the
+//! Every reader of `gtm-io` (and the rock file of `gtm-texture`, and the files a run directory
+//! holds, seeded by the run job of this crate) through the mutation fuzzer of [`gtm_io::fuzz`]: scene RON (the
 //! shipped `data/scenes/box_compaction.ron`, the documentation's example, a CSV scene, a bonded
 //! CSV scene), rock
 //! RON (`data/rocks/lac_du_bonnet.ron`), particle CSV, simulation checkpoints (as read, and
@@ -15,11 +16,11 @@
 //! 10,000) per format:
 //!
 //! ```text
-//! cargo test --release -p gtm-io --test fuzz -- --ignored --nocapture
+//! cargo test --release -p gtm-jobs --test fuzz -- --ignored --nocapture
 //! ```
 //!
 //! The lab's test checkpoints and the specimen cache are fuzzed by the unit tests of
-//! `gtm_io::lab` (`lab::checkpoint::tests`), the calibration targets by those of
+//! `gtm_jobs::lab` (`lab::checkpoint::tests`), the calibration targets by those of
 //! `xtask::calibrate`.
 
 use std::path::{Path, PathBuf};
@@ -36,8 +37,9 @@ use gtm_io::fuzz::{fuzz, peak_memory_bytes, Check, FuzzStats};
 use gtm_io::scene::Particles;
 use gtm_io::{
     build_simulation, parse_csv_table, parse_packing_csv, parse_particles_csv, parse_scene,
-    run_scene, write_particles_csv, PvdIndex,
+    write_particles_csv, PvdIndex,
 };
+use gtm_jobs::run_scene;
 use gtm_sim::envelope::seal;
 use gtm_sim::{BondChoice, SimSettings, Simulation, SIM_MAGIC};
 use gtm_texture::Rock;

@@ -21,7 +21,7 @@ use std::sync::Mutex;
 
 use gtm_core::{GtmError, Result};
 
-use crate::atomic::io_err;
+use gtm_io::atomic::io_err;
 
 static TMP: AtomicU64 = AtomicU64::new(0);
 
@@ -255,7 +255,7 @@ impl Drop for RunLock {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_util::TempDir;
+    use gtm_io::test_util::TempDir;
 
     #[test]
     fn a_lock_is_created_reentrant_and_removed() {

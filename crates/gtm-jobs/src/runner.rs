@@ -42,11 +42,11 @@ use gtm_integrate::wall::WallMotion;
 use gtm_sim::{Sample, Simulation};
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::{io_err, write_atomic, write_json_atomic};
-use crate::history::{read_csv_table, HistoryWriter};
-use crate::particles_csv::write_particles_csv;
-use crate::scene::{build_simulation, load_scene, Scene};
-use crate::vtk::{write_points_vtu, PointData, PvdIndex};
+use gtm_io::atomic::{io_err, write_atomic, write_json_atomic};
+use gtm_io::history::{read_csv_table, HistoryWriter};
+use gtm_io::particles_csv::write_particles_csv;
+use gtm_io::scene::{build_simulation, load_scene, Scene};
+use gtm_io::vtk::{write_points_vtu, PointData, PvdIndex};
 
 /// The paths of the files of one run directory.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -609,7 +609,7 @@ pub fn run_scene(
 ) -> Result<RunSummary> {
     scene.validate()?;
     let _lock = crate::lock::RunLock::acquire(out_dir)?;
-    crate::fault::point("run-locked", &out_dir.display().to_string());
+    gtm_io::fault::point("run-locked", &out_dir.display().to_string());
     let started = Instant::now();
     let out = RunOutputs::new(out_dir);
     std::fs::create_dir_all(out_dir)
@@ -764,8 +764,8 @@ pub fn run_scene(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::parse_scene;
-    use crate::test_util::TempDir;
+    use gtm_io::scene::parse_scene;
+    use gtm_io::test_util::TempDir;
 
     /// 50 spheres in a 4 mm box of servo walls; `{RUN}` is replaced by the run block.
     const TINY: &str = r#"Scene(
@@ -873,7 +873,7 @@ mod tests {
         let b = build_simulation(&scene, Path::new(".")).unwrap();
         assert_eq!(a.particles.pos, b.particles.pos);
         // The final particles.csv reads back.
-        let p = crate::read_particles_csv(&out.particles_csv).unwrap();
+        let p = gtm_io::read_particles_csv(&out.particles_csv).unwrap();
         assert_eq!(p.len(), 50);
         // The VTU has the documented arrays.
         let vtu = std::fs::read_to_string(dir.join(RunOutputs::vtu_name(200))).unwrap();

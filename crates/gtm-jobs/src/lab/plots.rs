@@ -1,4 +1,4 @@
-//! PNG plots of the lab jobs, drawn with [`crate::plot`].
+//! PNG plots of the lab jobs, drawn with [`gtm_io::plot`].
 
 use std::path::Path;
 
@@ -10,7 +10,7 @@ use gtm_sim::{CrackRecord, Simulation};
 use gtm_texture::Rock;
 
 use super::Outcome;
-use crate::plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
+use gtm_io::plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
 
 const W: usize = 1000;
 const H: usize = 700;

@@ -10,10 +10,10 @@ use gtm_lab::{category_counts_at_steps, report::class_name, CrackCategory};
 use gtm_sim::{BondLaw, CrackRecord, Simulation};
 
 use super::Outcome;
-use crate::atomic::{io_err, write_atomic};
-use crate::history::HistoryWriter;
-use crate::particles_csv::fmt_real;
-use crate::vtk::{write_discs_vtu, write_points_vtu, PointData, PvdIndex};
+use gtm_io::atomic::{io_err, write_atomic};
+use gtm_io::history::HistoryWriter;
+use gtm_io::particles_csv::fmt_real;
+use gtm_io::vtk::{write_discs_vtu, write_points_vtu, PointData, PvdIndex};
 
 static STAGE_COUNTER: AtomicU64 = AtomicU64::new(0);
 
@@ -150,7 +150,7 @@ impl Staging {
 
     /// Move the staging directory to its destination, replacing a previous run there.
     pub(crate) fn commit(mut self) -> Result<()> {
-        crate::fault::point("stage-before-commit", &self.dest.display().to_string());
+        gtm_io::fault::point("stage-before-commit", &self.dest.display().to_string());
         check_dest(&self.dest)?;
         if self.dest.exists() {
             let name = self.dest.file_name().unwrap_or_default().to_string_lossy();
@@ -160,7 +160,7 @@ impl Staging {
                 .with_file_name(format!(".{name}.old-{}-{n}", std::process::id()));
             std::fs::rename(&self.dest, &old)
                 .map_err(|e| io_err(&self.dest, "cannot move the previous run aside", e))?;
-            crate::fault::point("stage-between-renames", &self.dest.display().to_string());
+            gtm_io::fault::point("stage-between-renames", &self.dest.display().to_string());
             if let Err(e) = std::fs::rename(&self.tmp, &self.dest) {
                 let _ = std::fs::rename(&old, &self.dest);
                 return Err(io_err(&self.dest, "cannot move the new run into place", e));

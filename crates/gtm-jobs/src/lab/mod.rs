@@ -81,8 +81,8 @@ use gtm_texture::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::{write_json_atomic, write_ron_atomic};
 use crate::lock::RunLock;
+use gtm_io::atomic::{write_json_atomic, write_ron_atomic};
 
 /// A test protocol with its settings (SI units), as recorded in `run.ron`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -446,7 +446,7 @@ pub fn run_test_in_dir(
     progress: &mut ProgressFn,
 ) -> Result<TestReport> {
     let _lock = RunLock::acquire(dir)?;
-    crate::fault::point("run-locked", &dir.display().to_string());
+    gtm_io::fault::point("run-locked", &dir.display().to_string());
     let stage = files::Staging::begin(dir)?;
     let mut record = record.clone();
     record.protocol = Some(*protocol);

@@ -13,7 +13,7 @@ use gtm_sim::{envelope, Simulation};
 use serde::{Deserialize, Serialize};
 
 use super::RunRecord;
-use crate::atomic::write_atomic;
+use gtm_io::atomic::write_atomic;
 
 /// When to checkpoint a test, and whether to resume from a checkpoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -256,18 +256,18 @@ impl Saver {
 
 #[cfg(test)]
 mod tests {
-    //! The test checkpoint reader through the fuzzer of [`crate::fuzz`]: checkpoints of the four
+    //! The test checkpoint reader through the fuzzer of [`gtm_io::fuzz`]: checkpoints of the four
     //! protocols half-way on a small flat-jointed cylinder, mutated as read and mutated then
     //! sealed again (so that the content reaches the decoder and the checks against the
     //! simulation); every accepted checkpoint is resumed for a few steps and finished. The long
     //! run (`GTM_FUZZ_INPUTS`, default 10,000 per form) is ignored:
-    //! `cargo test --release -p gtm-io --lib lab::checkpoint -- --ignored --nocapture`.
+    //! `cargo test --release -p gtm-jobs --lib lab::checkpoint -- --ignored --nocapture`.
 
     use super::*;
-    use crate::fuzz::{fuzz, Check};
     use gtm_contact::BondStrength;
     use gtm_core::material::Material;
     use gtm_core::particles::ParticleStore;
+    use gtm_io::fuzz::{fuzz, Check};
     use gtm_lab::{
         BrazilianSettings, Confinement, DiscAxis, TensionSettings, TriaxialSettings,
         UniaxialSettings,

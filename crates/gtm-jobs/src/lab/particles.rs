@@ -1,9 +1,9 @@
 //! Lab specimens from a user's particle file (`gtm ucs --particles FILE`): a packing made by
 //! another DEM code, or by gtm, bonded with the micro-parameters of one mineral of a rock file.
 //!
-//! * **Particles.** The CSV of [`crate::particles_csv`] (`x,y,z,r` in metres). Coincident or
+//! * **Particles.** The CSV of [`gtm_io::particles_csv`] (`x,y,z,r` in metres). Coincident or
 //!   heavily overlapping spheres (centres closer than the larger radius) are an error naming
-//!   both lines ([`crate::particles_csv::read_packing_csv`]).
+//!   both lines ([`gtm_io::particles_csv::read_packing_csv`]).
 //! * **Minerals and bonds.** Every particle is of one mineral of the rock (`--mineral`, a name,
 //!   abbreviation or 0-based index; a rock of one mineral needs none), and the whole specimen is
 //!   one grain: every touching or overlapping contact (gap ≤ 0) becomes a flat joint of that
@@ -29,7 +29,7 @@ use gtm_lab::extent::CylinderExtent;
 use gtm_texture::{PackedSpecimen, Rock, Specimen, Vessel};
 use serde::{Deserialize, Serialize};
 
-use crate::particles_csv::read_packing_csv;
+use gtm_io::particles_csv::read_packing_csv;
 
 /// A specimen from a particle file: the file and the mineral of every particle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
