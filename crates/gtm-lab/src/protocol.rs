@@ -335,3 +335,129 @@ impl LabResult for FinishedTest {
         each!(FinishedTest, self, r => r.stress_strain())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::triaxial::Confinement;
+    use gtm_core::material::Material;
+    use gtm_core::particles::ParticleStore;
+    use gtm_core::Vec3;
+    use gtm_sim::SimSettings;
+
+    /// About 40 loose spheres in a 3 × 3 × 6 mm cylinder (nothing is stepped).
+    fn cylinder() -> Simulation {
+        let size = Vec3::new(3.0, 3.0, 6.0) * 1e-3;
+        let (pos, rad) = gtm_sim::samples::relaxed_box_packing(80, size, 0.3e-3, 0.45e-3, 3, 10);
+        let axis = Vec3::new(1.5e-3, 1.5e-3, 0.0);
+        let mut p = ParticleStore::new();
+        for (x, r) in pos.iter().zip(&rad) {
+            let d = *x - axis;
+            if (d.x * d.x + d.y * d.y).sqrt() + r <= 1.5e-3 {
+                p.push(*x, *r, 2650.0, 0).unwrap();
+            }
+        }
+        let mat = Material {
+            name: "rock".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: 20e9,
+            stiffness_ratio: 1.5,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        Simulation::new(p, vec![mat], vec![], SimSettings::default()).unwrap()
+    }
+
+    fn protocols() -> [Protocol; 5] {
+        [
+            Protocol::Uniaxial(UniaxialSettings::default()),
+            Protocol::Triaxial(TriaxialSettings::default()),
+            Protocol::Triaxial(TriaxialSettings {
+                confinement: Confinement::Membrane,
+                ..Default::default()
+            }),
+            Protocol::DirectTension(TensionSettings {
+                grip_thickness_m: 1e-3,
+                ..Default::default()
+            }),
+            Protocol::Brazilian(BrazilianSettings::default()),
+        ]
+    }
+
+    #[test]
+    fn a_protocol_names_its_test_and_reads_as_before() {
+        let names: Vec<&str> = protocols().iter().map(|p| p.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "uniaxial",
+                "triaxial",
+                "triaxial",
+                "direct_tension",
+                "brazilian"
+            ]
+        );
+        for p in protocols() {
+            assert_eq!(p.max_steps(), 2_000_000);
+            let text = serde_json::to_string(&p).unwrap();
+            let back: Protocol = serde_json::from_str(&text).unwrap();
+            assert_eq!(back, p, "{text}");
+        }
+        // The settings of a wall test are written without the confinement (study inputs and
+        // run.ron keep their form), those of a membrane test with it.
+        let [_, wall, membrane, _, _] = protocols();
+        assert!(!serde_json::to_string(&wall)
+            .unwrap()
+            .contains("confinement"));
+        assert!(serde_json::to_string(&membrane)
+            .unwrap()
+            .contains(r#""confinement":"membrane""#));
+    }
+
+    /// Every test started on a specimen survives a binary round trip with its settings (the
+    /// checkpoint of a test), and reports its own kind.
+    #[test]
+    fn running_tests_survive_a_binary_round_trip() {
+        for p in protocols() {
+            let mut sim = cylinder();
+            let run = p.start(&mut sim, StressArea::Auto).unwrap();
+            assert_eq!(run.kind(), p.kind());
+            assert_eq!(run.steps(), 0);
+            run.check_resumable(&sim).unwrap();
+            let bytes = bincode::serialize(&run).unwrap();
+            let back: RunningTest = bincode::deserialize(&bytes).unwrap();
+            assert_eq!(back, run, "{}", p.name());
+            back.release(&mut sim);
+        }
+    }
+
+    #[test]
+    fn tests_with_their_own_area_refuse_another() {
+        let fixed = StressArea::Fixed { area_m2: 1e-5 };
+        for p in protocols() {
+            let mut sim = cylinder();
+            let r = p.start(&mut sim, fixed);
+            match p.kind() {
+                TestKind::Triaxial | TestKind::Brazilian => {
+                    let e = r.unwrap_err().to_string();
+                    assert!(e.contains("stress_area") && e.contains(p.name()), "{e}");
+                }
+                TestKind::Uniaxial | TestKind::DirectTension => assert!(r.is_ok()),
+            }
+        }
+    }
+
+    #[test]
+    fn invalid_settings_are_refused_by_name_before_the_specimen_is_touched() {
+        let mut sim = cylinder();
+        let walls = sim.walls.len();
+        let p = Protocol::Triaxial(TriaxialSettings {
+            sample_interval_steps: 0,
+            ..Default::default()
+        });
+        let e = p.start(&mut sim, StressArea::Auto).unwrap_err().to_string();
+        assert!(e.contains("triaxial.sample_interval_steps"), "{e}");
+        assert_eq!(sim.walls.len(), walls);
+    }
+}

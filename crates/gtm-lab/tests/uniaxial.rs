@@ -11,8 +11,8 @@ use gtm_lab::{
     TensionSettings,
 };
 use gtm_lab::{
-    run_brazilian, run_triaxial, BrazilianRun, BrazilianSettings, Confinement, DiscAxis,
-    TensionRun, TriaxialRun, TriaxialSettings,
+    run_brazilian, run_triaxial, BrazilianSettings, Confinement, DiscAxis, FinishedTest, LabResult,
+    Protocol, TensionRun, TriaxialRun, TriaxialSettings,
 };
 use gtm_lab::{LabTest, StressArea, StressBasis, UniaxialRun, UniaxialSettings};
 use gtm_sim::samples::relaxed_box_packing;
@@ -205,7 +205,8 @@ fn a_triaxial_test_resumed_from_checkpoints_gives_the_same_result() {
 }
 
 /// Direct tension and Brazilian tests checkpointed half-way (bincode) and resumed give the
-/// uninterrupted results bit for bit.
+/// uninterrupted results bit for bit; the Brazilian one driven as any test is
+/// ([`RunningTest`], as the lab jobs do), with the same history and figures.
 #[test]
 fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() {
     fn roundtrip<T: serde::Serialize + serde::de::DeserializeOwned>(
@@ -238,13 +239,19 @@ fn tension_and_brazilian_tests_resumed_from_checkpoints_give_the_same_results() 
     let mut a = disc();
     let whole = run_brazilian(&mut a, &bz, |_, _| {}).unwrap();
     let mut b = disc();
-    let mut run = BrazilianRun::start(&mut b, &bz, StressArea::Auto).unwrap();
+    let mut run = Protocol::Brazilian(bz)
+        .start(&mut b, StressArea::Auto)
+        .unwrap();
     assert!(!run
         .advance(&mut b, whole.steps / 2, &mut |_, _| {})
         .unwrap());
     let (mut b, mut run) = roundtrip(b, run);
     while !run.advance(&mut b, 500, &mut |_, _| {}).unwrap() {}
-    let resumed = run.finish(&mut b).unwrap();
+    let FinishedTest::Brazilian(resumed) = run.finish(&mut b).unwrap() else {
+        panic!("a Brazilian test finishes as one");
+    };
+    assert_eq!(resumed.history(), whole.history());
+    assert_eq!(resumed.stress_strain(), None);
     assert_eq!(resumed.steps, whole.steps);
     assert_eq!(resumed.force_n, whole.force_n);
     assert_eq!(resumed.tensile_strength_pa, whole.tensile_strength_pa);

@@ -81,8 +81,8 @@ use gtm_texture::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::{write_json_atomic, write_ron_atomic};
 use crate::lock::RunLock;
+use gtm_io::atomic::{write_json_atomic, write_ron_atomic};
 
 /// Progress of a lab job, for progress bars.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -384,7 +384,7 @@ pub fn run_test_in_dir(
     progress: &mut ProgressFn,
 ) -> Result<TestReport> {
     let _lock = RunLock::acquire(dir)?;
-    crate::fault::point("run-locked", &dir.display().to_string());
+    gtm_io::fault::point("run-locked", &dir.display().to_string());
     let stage = files::Staging::begin(dir)?;
     let mut record = record.clone();
     record.protocol = Some(*protocol);
@@ -432,8 +432,9 @@ pub fn run_test_in_dir(
         elapsed_before,
         clock,
     };
+    let scale = protocol.kind().sample_value_scale();
     let mut peak = Real::NEG_INFINITY;
-    let mut on_sample = |step: u64, value: Real, scale: Real| {
+    let mut on_sample = |step: u64, value: Real| {
         let v = value / scale;
         peak = peak.max(v);
         progress(LabProgress::Sample {
@@ -448,9 +449,7 @@ pub fn run_test_in_dir(
         Some(run) => run,
         None => protocol.start(&mut sim, record.stress_area)?,
     };
-    let scale = protocol.kind().sample_value_scale();
-    let mut sample = |k: u64, v: Real| on_sample(k, v, scale);
-    while !run.advance(&mut sim, CHUNK, &mut sample)? {
+    while !run.advance(&mut sim, CHUNK, &mut on_sample)? {
         saver.maybe_save(&sim, || run.clone())?;
     }
     let outcome = run.finish(&mut sim)?;
