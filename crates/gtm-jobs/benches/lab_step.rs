@@ -1,11 +1,11 @@
 //! Full-step benchmarks of the scenes the lab tests run, at 1 and 2 threads.
 //!
 //! * `lab_step/textured_paper/threads=N`: 100 steps of the uniaxial protocol
-//!   ([`UniaxialRun::advance`]: platens, sampling, crack log, post-peak check) on the paper-size
-//!   (25 × 50 mm) Lac du Bonnet specimen, seed 1, default settings: flat joints `1 × 3` inside
-//!   grains, parallel bonds on grain boundaries, frictional candidates, two platens. The run is
-//!   started and ramped for 2,500 steps once, then every sample continues from a copy of that
-//!   loaded state. The specimen comes from the specimen cache (`GTM_BENCH_CACHE`, default
+//!   ([`gtm_lab::LabTest::advance`] of [`UniaxialRun`]: platens, sampling, crack log, post-peak
+//!   check) on the paper-size (25 × 50 mm) Lac du Bonnet specimen, seed 1, default settings:
+//!   flat joints `1 × 3` inside grains, parallel bonds on grain boundaries, frictional
+//!   candidates, two platens. The run is started and ramped for 2,500 steps once, then every
+//!   sample continues from a copy of that loaded state. The specimen comes from the specimen cache (`GTM_BENCH_CACHE`, default
 //!   `runs/cache` at the workspace root, the same cache as `gtm ucs --size paper`); it is generated
 //!   there on the first run (minutes). `GTM_BENCH_SIZE=small` uses the 10 × 20 mm specimen.
 //! * `lab_step/csv_fj1x1/threads=N`: 100 [`Simulation::step`]s of a 36,500-sphere box packing

@@ -418,19 +418,15 @@ mod tests {
             .map(|c| envelope::decode(TEST_CHECKPOINT_MAGIC, c, "seed").unwrap())
             .collect();
         let states: Vec<Vec<u8>> = decoded.iter().map(|ck| bincode_of(&ck.run)).collect();
+        let kinds: Vec<TestKind> = decoded.iter().map(|ck| ck.run.kind()).collect();
         let sims: Vec<(Vec<u8>, Vec<Vec3>)> = decoded
             .iter()
             .map(|ck| (ck.sim.clone(), ck.initial.clone()))
             .collect();
         let with_state: Arc<Check> = Arc::new(move |b: &[u8]| {
             let run: RunningTest = envelope::decode_payload(b, "run state")?;
-            // The checkpoint of the same protocol.
-            let k = match run.kind() {
-                TestKind::Uniaxial => 0,
-                TestKind::Triaxial => 1,
-                TestKind::DirectTension => 3,
-                TestKind::Brazilian => 4,
-            };
+            // The (first) checkpoint of the same test.
+            let k = kinds.iter().position(|&t| t == run.kind()).unwrap_or(0);
             let ck = TestCheckpoint {
                 inputs: INPUTS.into(),
                 sim: sims[k].0.clone(),
