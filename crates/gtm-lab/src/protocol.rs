@@ -117,6 +117,25 @@ pub trait LabResult {
     fn stress_strain(&self) -> Option<StressStrain>;
 }
 
+/// The [`LabResult`] accessors of a result with the fields `sample_step`, `time_s` and
+/// `force_means`.
+macro_rules! sample_series {
+    () => {
+        fn sample_step(&self) -> &[u64] {
+            &self.sample_step
+        }
+
+        fn time_s(&self) -> &[Real] {
+            &self.time_s
+        }
+
+        fn force_means(&self) -> &[(Real, Real)] {
+            &self.force_means
+        }
+    };
+}
+pub(crate) use sample_series;
+
 /// Run a whole test: [`LabTest::start`], [`LabTest::advance`] to the end and
 /// [`LabTest::finish`]; what the protocol applied to the particles is released whatever the
 /// outcome. `progress(step, value)` at every sample.
@@ -340,33 +359,16 @@ impl LabResult for FinishedTest {
 mod tests {
     use super::*;
     use crate::triaxial::Confinement;
-    use gtm_core::material::Material;
-    use gtm_core::particles::ParticleStore;
     use gtm_core::Vec3;
+    use gtm_sim::reference::{benchmark_granite, benchmark_particles};
     use gtm_sim::SimSettings;
 
-    /// About 40 loose spheres in a 3 × 3 × 6 mm cylinder (nothing is stepped).
-    fn cylinder() -> Simulation {
+    /// About 60 loose spheres in a 3 × 3 × 6 mm box (nothing is stepped).
+    fn specimen() -> Simulation {
         let size = Vec3::new(3.0, 3.0, 6.0) * 1e-3;
-        let (pos, rad) = gtm_sim::samples::relaxed_box_packing(80, size, 0.3e-3, 0.45e-3, 3, 10);
-        let axis = Vec3::new(1.5e-3, 1.5e-3, 0.0);
-        let mut p = ParticleStore::new();
-        for (x, r) in pos.iter().zip(&rad) {
-            let d = *x - axis;
-            if (d.x * d.x + d.y * d.y).sqrt() + r <= 1.5e-3 {
-                p.push(*x, *r, 2650.0, 0).unwrap();
-            }
-        }
-        let mat = Material {
-            name: "rock".into(),
-            density_kg_m3: 2650.0,
-            effective_modulus_pa: 20e9,
-            stiffness_ratio: 1.5,
-            friction: 0.5,
-            normal_damping_ratio: 0.0,
-            shear_damping_ratio: 0.0,
-        };
-        Simulation::new(p, vec![mat], vec![], SimSettings::default()).unwrap()
+        let (pos, rad) = gtm_sim::samples::relaxed_box_packing(60, size, 0.3e-3, 0.45e-3, 3, 10);
+        let p = benchmark_particles(&pos, &rad, false);
+        Simulation::new(p, vec![benchmark_granite()], vec![], SimSettings::default()).unwrap()
     }
 
     fn protocols() -> [Protocol; 5] {
@@ -420,7 +422,7 @@ mod tests {
     #[test]
     fn running_tests_survive_a_binary_round_trip() {
         for p in protocols() {
-            let mut sim = cylinder();
+            let mut sim = specimen();
             let run = p.start(&mut sim, StressArea::Auto).unwrap();
             assert_eq!(run.kind(), p.kind());
             assert_eq!(run.steps(), 0);
@@ -436,7 +438,7 @@ mod tests {
     fn tests_with_their_own_area_refuse_another() {
         let fixed = StressArea::Fixed { area_m2: 1e-5 };
         for p in protocols() {
-            let mut sim = cylinder();
+            let mut sim = specimen();
             let r = p.start(&mut sim, fixed);
             match p.kind() {
                 TestKind::Triaxial | TestKind::Brazilian => {
@@ -450,7 +452,7 @@ mod tests {
 
     #[test]
     fn invalid_settings_are_refused_by_name_before_the_specimen_is_touched() {
-        let mut sim = cylinder();
+        let mut sim = specimen();
         let walls = sim.walls.len();
         let p = Protocol::Triaxial(TriaxialSettings {
             sample_interval_steps: 0,

@@ -303,17 +303,7 @@ impl LabResult for TensionResult {
         TestKind::DirectTension
     }
 
-    fn sample_step(&self) -> &[u64] {
-        &self.sample_step
-    }
-
-    fn time_s(&self) -> &[Real] {
-        &self.time_s
-    }
-
-    fn force_means(&self) -> &[(Real, Real)] {
-        &self.force_means
-    }
+    crate::protocol::sample_series!();
 
     /// The report of a direct tension test (the analysis options do not apply).
     fn report(&self, ctx: &ReportContext, _options: &ReportOptions) -> TestReport {

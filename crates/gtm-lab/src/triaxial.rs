@@ -589,17 +589,7 @@ impl LabResult for TriaxialResult {
         TestKind::Triaxial
     }
 
-    fn sample_step(&self) -> &[u64] {
-        &self.sample_step
-    }
-
-    fn time_s(&self) -> &[Real] {
-        &self.time_s
-    }
-
-    fn force_means(&self) -> &[(Real, Real)] {
-        &self.force_means
-    }
+    crate::protocol::sample_series!();
 
     fn report(&self, ctx: &ReportContext, options: &ReportOptions) -> TestReport {
         TestReport::from_triaxial(self, ctx, options)

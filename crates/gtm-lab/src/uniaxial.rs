@@ -348,17 +348,7 @@ impl LabResult for UniaxialResult {
         TestKind::Uniaxial
     }
 
-    fn sample_step(&self) -> &[u64] {
-        &self.sample_step
-    }
-
-    fn time_s(&self) -> &[Real] {
-        &self.time_s
-    }
-
-    fn force_means(&self) -> &[(Real, Real)] {
-        &self.force_means
-    }
+    crate::protocol::sample_series!();
 
     fn report(&self, ctx: &ReportContext, options: &ReportOptions) -> TestReport {
         TestReport::from_uniaxial(self, ctx, options)
