@@ -5,33 +5,31 @@
 //!   full step) and print their throughput (pairs or contacts per second) in one table.
 //! * `cargo xtask ci`: what CI runs (`.ci/run`): fmt check, clippy with `-D warnings`, the tests,
 //!   the doc build.
-//! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`stability`]).
-//! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps ([`sweep`]).
-//! * `cargo xtask convergence`: error against run time ([`convergence`]).
-//! * `cargo xtask calibrate`: the two-stage calibration to the targets file ([`calibrate`]).
+//! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`gtm_studies::stability`]).
+//! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps
+//!   ([`gtm_studies::sweep`]).
+//! * `cargo xtask convergence`: error against run time ([`gtm_studies::convergence`]).
+//! * `cargo xtask calibrate`: the two-stage calibration to the targets file
+//!   ([`gtm_studies::calibrate`]).
 //! * `cargo xtask report`: every study's Markdown summary gathered into `results/REPORT.md`.
 //!
-//! The studies share the options `--results DIR` (default `results/` in the workspace),
-//! `--jobs N` (cases at the same time, default the number of cores), `--threads-per-case N`
-//! (default 1), `--fail-fast` and `--rerun`; they run on the executor of [`executor`]: results are cached
-//! by their inputs and an interrupted study resumes where it stopped.
-
-mod calibrate;
-mod cases;
-mod convergence;
-mod executor;
-mod output;
-mod report;
-mod stability;
-mod sweep;
+//! The studies are the library `gtm-studies`; this file only parses their arguments and prints
+//! what they return. They share the options `--results DIR` (default `results/` in the
+//! workspace), `--jobs N` (cases at the same time, default the number of cores),
+//! `--threads-per-case N` (default 1), `--fail-fast` and `--rerun`; they run on the executor of
+//! [`gtm_studies::executor`]: results are cached by their inputs and an interrupted study
+//! resumes where it stopped.
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use cases::Size;
-use executor::Study;
+use gtm_studies::cases::Size;
+use gtm_studies::executor::Study;
+use gtm_studies::{
+    calibrate, convergence, output, report, stability, sweep, workspace_relative, workspace_root,
+};
 
 #[derive(Parser)]
 #[command(name = "cargo xtask", about = "gtm project workflows")]
@@ -149,21 +147,6 @@ impl RunOptions {
         s.rerun = self.rerun;
         s
     }
-}
-
-/// `p` relative to the workspace root when it lies inside it, else as given.
-pub(crate) fn workspace_relative(p: &Path) -> String {
-    let root = workspace_root();
-    p.strip_prefix(&root)
-        .map(|r| r.display().to_string())
-        .unwrap_or_else(|_| p.display().to_string())
-}
-
-pub(crate) fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives in the workspace")
-        .to_path_buf()
 }
 
 fn cargo(root: &Path, args: &[&str]) -> Result<()> {
@@ -380,76 +363,4 @@ fn collect(dir: &Path, rows: &mut Vec<Row>) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Helpers shared by the unit tests.
-#[cfg(test)]
-pub(crate) mod test_util {
-    use gtm_contact::BondStrength;
-    use gtm_core::material::Material;
-    use gtm_core::particles::ParticleStore;
-    use gtm_core::Vec3;
-    use gtm_sim::samples::relaxed_box_packing;
-    use gtm_sim::{SimSettings, Simulation};
-    use std::path::PathBuf;
-    use std::sync::atomic::{AtomicU64, Ordering};
-
-    /// A fresh directory under the system temp dir, removed on drop.
-    pub struct TempDir(pub PathBuf);
-
-    impl TempDir {
-        /// `xtask-<tag>-<pid>-<n>` under the temp dir, empty.
-        pub fn new(tag: &str) -> Self {
-            static N: AtomicU64 = AtomicU64::new(0);
-            let p = std::env::temp_dir().join(format!(
-                "xtask-{tag}-{}-{}",
-                std::process::id(),
-                N.fetch_add(1, Ordering::Relaxed)
-            ));
-            let _ = std::fs::remove_dir_all(&p);
-            std::fs::create_dir_all(&p).unwrap();
-            TempDir(p)
-        }
-    }
-
-    impl Drop for TempDir {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
-    /// A small flat-jointed box of about 200 spheres (no texture), for settings tests.
-    pub fn bonded_block() -> Simulation {
-        let mm = 1e-3;
-        let (pos, rad) = relaxed_box_packing(
-            200,
-            Vec3::new(3.0, 3.0, 6.0) * mm,
-            0.3 * mm,
-            0.5 * mm,
-            3,
-            20,
-        );
-        let mut p = ParticleStore::new();
-        for (x, r) in pos.iter().zip(&rad) {
-            p.push(*x, *r, 2650.0, 0).unwrap();
-        }
-        let mat = Material {
-            name: "rock".into(),
-            density_kg_m3: 2650.0,
-            effective_modulus_pa: 20e9,
-            stiffness_ratio: 1.5,
-            friction: 0.5,
-            normal_damping_ratio: 0.0,
-            shear_damping_ratio: 0.0,
-        };
-        let settings = SimSettings {
-            local_damping: 0.7,
-            ..Default::default()
-        };
-        let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-        let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
-        sim.install_uniform_flat_joints(0.05 * 0.3 * mm, 20e9, 1.5, 0.5, strength)
-            .unwrap();
-        sim
-    }
 }

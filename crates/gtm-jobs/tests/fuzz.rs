@@ -21,7 +21,7 @@
 //!
 //! The lab's test checkpoints and the specimen cache are fuzzed by the unit tests of
 //! `gtm_jobs::lab` (`lab::checkpoint::tests`), the calibration targets by those of
-//! `xtask::calibrate`.
+//! `gtm_studies::calibrate`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -437,7 +437,7 @@ mod tests {
     #[test]
     fn keys_follow_the_inputs_and_the_version() {
         let d = TempDir::new("keys");
-        let s = study(&d.0);
+        let s = study(d.path());
         let a = Fake { id: 1, x: 0.5 };
         let b = Fake { id: 1, x: 0.25 };
         assert_eq!(s.inputs_ron(&a).unwrap(), "(\"fake\",1,(id:1,x:0.5))");
@@ -461,7 +461,7 @@ mod tests {
     #[test]
     fn an_interrupted_study_resumes_without_redoing_finished_cases() {
         let d = TempDir::new("resume");
-        let s = study(&d.0);
+        let s = study(d.path());
         let cs = cases();
         let ran = counters();
         let broken = AtomicBool::new(true);
@@ -513,7 +513,7 @@ mod tests {
         let s = Study {
             jobs: 1,
             fail_fast: true,
-            ..study(&d.0)
+            ..study(d.path())
         };
         let cs = cases();
         let ran = counters();
@@ -547,7 +547,7 @@ mod tests {
     #[test]
     fn damaged_or_foreign_run_files_are_not_reused() {
         let d = TempDir::new("damaged");
-        let s = study(&d.0);
+        let s = study(d.path());
         let cs = cases();
         let ran = counters();
         let f = |c: &Fake| -> Result<u32> {
@@ -574,7 +574,7 @@ mod tests {
     #[test]
     fn cases_run_in_parallel_each_on_one_thread() {
         let d = TempDir::new("parallel");
-        let s = study(&d.0);
+        let s = study(d.path());
         let cs = cases();
         let live = AtomicUsize::new(0);
         let most = AtomicUsize::new(0);

@@ -94,11 +94,11 @@ mod tests {
     #[test]
     fn gathers_every_study() {
         let d = crate::test_util::TempDir::new("report");
-        std::fs::create_dir_all(d.0.join("b")).unwrap();
-        std::fs::create_dir_all(d.0.join("a/runs")).unwrap();
-        std::fs::write(d.0.join("a/matrix.md"), "# A\n").unwrap();
-        std::fs::write(d.0.join("b/summary.md"), "# B\n![f](f.png)\n").unwrap();
-        let (p, n) = gather(&d.0).unwrap();
+        std::fs::create_dir_all(d.path().join("b")).unwrap();
+        std::fs::create_dir_all(d.path().join("a/runs")).unwrap();
+        std::fs::write(d.path().join("a/matrix.md"), "# A\n").unwrap();
+        std::fs::write(d.path().join("b/summary.md"), "# B\n![f](f.png)\n").unwrap();
+        let (p, n) = gather(d.path()).unwrap();
         assert_eq!(n, 2);
         let t = std::fs::read_to_string(p).unwrap();
         let (a, b) = (t.find("## A").unwrap(), t.find("## B").unwrap());

@@ -1411,7 +1411,7 @@ mod tests {
 
     #[test]
     fn shipped_targets_file_parses_and_bad_ranges_name_the_field() {
-        let text = include_str!("../../data/targets/lac_du_bonnet.ron");
+        let text = include_str!("../../../data/targets/lac_du_bonnet.ron");
         let t = CalibrationTargets::from_ron_str(text, "lac_du_bonnet.ron").unwrap();
         assert_eq!(t.minerals.len(), 4);
         assert_eq!(t.rock.young_modulus_gpa, (69.0, 71.0));
@@ -1505,7 +1505,7 @@ mod tests {
     /// every input ends in targets or in an error naming the file (and the line or field).
     fn fuzz_targets(inputs: usize) {
         use gtm_io::fuzz::{fuzz, Check};
-        let seed = include_bytes!("../../data/targets/lac_du_bonnet.ron").to_vec();
+        let seed = include_bytes!("../../../data/targets/lac_du_bonnet.ron").to_vec();
         let check: std::sync::Arc<Check> = std::sync::Arc::new(|b: &[u8]| {
             let name = "fuzz_targets.ron";
             let text = std::str::from_utf8(b).map_err(|e| gtm_core::GtmError::Io {
@@ -1557,7 +1557,7 @@ mod tests {
         fuzz_targets(300);
     }
 
-    /// `cargo test --release -p xtask targets_reader -- --ignored --nocapture`
+    /// `cargo test --release -p gtm-studies targets_reader -- --ignored --nocapture`
     #[test]
     #[ignore = "long: 10,000 inputs (GTM_FUZZ_INPUTS)"]
     fn targets_reader_survives_mutated_inputs_long() {
