@@ -103,7 +103,7 @@ enum Job {
     /// single-mineral model, stage 2 (attenuation coefficients) on the textured specimen.
     Calibrate {
         #[command(flatten)]
-        calibrate: calibrate::CalibrateOptions,
+        calibrate: CalibrateArgs,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -113,6 +113,51 @@ enum Job {
         #[arg(long, default_value_os_t = workspace_root().join("results"))]
         results: PathBuf,
     },
+}
+
+/// The arguments of `cargo xtask calibrate` ([`calibrate::CalibrateOptions`]).
+#[derive(clap::Args, Debug, Clone)]
+struct CalibrateArgs {
+    /// Targets file (RON).
+    #[arg(long = "targets", default_value_os_t = workspace_root().join("data/targets/lac_du_bonnet.ron"))]
+    targets_path: PathBuf,
+    /// Specimen size of the calibration models (small: the paper's 10 x 20 mm model).
+    #[arg(long, value_enum, default_value_t = Size::Small)]
+    size: Size,
+    /// Seed of the (first) specimen.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Specimens per evaluation (seeds `seed`, `seed + 1`, …): each result is the mean over
+    /// them, so that the calibration fits the rock rather than one packing.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    seeds: u64,
+    /// Evaluations (3 tests each) per mineral and for the rock, at most.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..))]
+    max_evaluations: u64,
+    /// Skip stage 1 (keep the rock file's mineral parameters).
+    #[arg(long, conflicts_with = "stage1_only")]
+    skip_stage1: bool,
+    /// Run stage 1 only.
+    #[arg(long)]
+    stage1_only: bool,
+    /// Also write the calibrated rock file here.
+    #[arg(long)]
+    write_rock: Option<PathBuf>,
+}
+
+impl From<CalibrateArgs> for calibrate::CalibrateOptions {
+    fn from(a: CalibrateArgs) -> Self {
+        calibrate::CalibrateOptions {
+            targets_path: a.targets_path,
+            size: a.size,
+            seed: a.seed,
+            seeds: a.seeds,
+            max_evaluations: a.max_evaluations,
+            skip_stage1: a.skip_stage1,
+            stage1_only: a.stage1_only,
+            write_rock: a.write_rock,
+        }
+    }
 }
 
 /// Options shared by the studies.
@@ -226,6 +271,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Job::Calibrate { calibrate: o, run } => {
+            let o = calibrate::CalibrateOptions::from(o);
             let study = run.study(&format!("calibrate-{}", o.size.name()), calibrate::VERSION);
             let (_, evals) = calibrate::run(&study, &o, &root)?;
             let last: Vec<&calibrate::Evaluation> = {

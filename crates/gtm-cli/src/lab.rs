@@ -556,7 +556,7 @@ fn print_report(r: &TestReport) {
         ),
     );
     for w in &r.warnings {
-        println!("  warning: {w}");
+        println!("  warning: {}", crate::flags::with_flags(w));
     }
 }
 
@@ -598,8 +598,9 @@ fn print_set(runs: &[TestRun]) {
     for run in runs {
         for w in &run.report.warnings {
             println!(
-                "  warning (s3 = {} MPa): {w}",
-                run.report.confining_stress_mpa
+                "  warning (s3 = {} MPa): {}",
+                run.report.confining_stress_mpa,
+                crate::flags::with_flags(w)
             );
         }
     }

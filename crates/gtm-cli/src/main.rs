@@ -2,6 +2,7 @@
 //! (`gtm_jobs::runner`, `gtm_jobs::lab`), this file and `lab.rs` only parse arguments, show progress
 //! and print results.
 
+mod flags;
 mod lab;
 
 use std::path::PathBuf;
@@ -111,7 +112,7 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", flags::with_flags(&format!("{e:#}")));
             ExitCode::FAILURE
         }
     }

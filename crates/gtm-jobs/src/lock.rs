@@ -5,7 +5,7 @@
 //! hard-linked to `<dir>.lock`, which fails if the name exists) with the process id and the
 //! process start time (from `/proc/<pid>/stat`, so that a reused pid is not taken for the
 //! process that wrote the lock). A second process asking for the same directory is refused
-//! with an error naming `--out`, the directory, the lock file and the pid holding it. A lock
+//! with an error naming the field `out_dir`, the directory, the lock file and the pid holding it. A lock
 //! left by a process that no longer runs (killed, crashed) is stale: it is moved aside and
 //! taken over. Within one process the lock is re-entrant (a job that locks its output
 //! directory and then runs a test into the same directory). The lock is released (the file
@@ -105,7 +105,7 @@ pub struct RunLock {
 
 fn refused(dir: &Path, lock: &Path, why: String) -> GtmError {
     GtmError::invalid(
-        "--out",
+        "out_dir",
         dir.display(),
         why + &format!(" (lock file {})", lock.display()),
     )
@@ -115,7 +115,7 @@ impl RunLock {
     /// Lock the run directory `dir` for this process.
     ///
     /// # Errors
-    /// [`GtmError::InvalidInput`] naming `--out` and the directory when another running
+    /// [`GtmError::InvalidInput`] naming `out_dir` and the directory when another running
     /// process holds it (the message names its pid and the lock file); [`GtmError::Io`]
     /// naming the path when the lock file cannot be written (an unwritable or missing parent
     /// directory, a full disk).
@@ -295,7 +295,7 @@ mod tests {
         let e = RunLock::acquire(&dir).unwrap_err();
         let m = e.to_string();
         assert!(
-            m.contains("--out") && m.contains("pid 1") && m.contains("run.lock"),
+            m.contains("out_dir") && m.contains("pid 1") && m.contains("run.lock"),
             "{m}"
         );
         assert_eq!(fs::read_to_string(&lock).unwrap(), init.text());

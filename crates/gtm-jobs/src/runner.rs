@@ -30,7 +30,7 @@
 //!
 //! **One process per directory.** The run holds [`crate::lock::RunLock`] on its output
 //! directory (`<out>.lock` beside it): a second `gtm run` (or lab command) on the same
-//! directory is refused, naming `--out` and the pid of the running process; the lock of a
+//! directory is refused, naming `out_dir` and the pid of the running process; the lock of a
 //! process that was killed is taken over.
 
 use std::path::{Path, PathBuf};
@@ -548,7 +548,7 @@ fn restore(scene: &Scene, out: &RunOutputs) -> Result<Simulation> {
             "walls",
             format!("{want:?}"),
             format!(
-                "{} was written by a scene with the walls {have:?}; remove it or run without --resume",
+                "{} was written by a scene with the walls {have:?}; remove it or run without `resume`",
                 out.checkpoint.display()
             ),
         ));

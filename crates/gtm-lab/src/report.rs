@@ -414,7 +414,7 @@ fn quasi_static_warning(pre_peak: Option<(f64, f64)>, limit: f64) -> Option<Stri
         format!(
             "not quasi-static: before the peak the ratio of mean unbalanced to mean contact force \
              averaged {mean:.3e} (largest {max:.3e}, limit {limit:.1e}); lower the loading speed \
-             (--platen-speed-m-s)"
+             (`platen_speed_m_s`)"
         )
     })
 }

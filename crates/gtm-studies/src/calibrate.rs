@@ -672,34 +672,41 @@ pub struct Evaluation {
     pub inside: bool,
 }
 
-/// The options of a calibration (`cargo xtask calibrate`).
-#[derive(Debug, Clone, clap::Args)]
+/// The options of a calibration (`cargo xtask calibrate` sets them from its arguments).
+#[derive(Debug, Clone)]
 pub struct CalibrateOptions {
-    /// Targets file (RON).
-    #[arg(long = "targets", default_value_os_t = crate::workspace_root().join("data/targets/lac_du_bonnet.ron"))]
+    /// Targets file (RON; the shipped one is `data/targets/lac_du_bonnet.ron`).
     pub targets_path: PathBuf,
     /// Specimen size of the calibration models (small: the paper's 10 x 20 mm model).
-    #[arg(long, value_enum, default_value_t = Size::Small)]
     pub size: Size,
     /// Seed of the (first) specimen.
-    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Specimens per evaluation (seeds `seed`, `seed + 1`, …): each result is the mean over
-    /// them, so that the calibration fits the rock rather than one packing.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Specimens per evaluation (seeds `seed`, `seed + 1`, …; at least 1): each result is the
+    /// mean over them, so that the calibration fits the rock rather than one packing.
     pub seeds: u64,
-    /// Evaluations (3 tests each) per mineral and for the rock, at most.
-    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Evaluations (3 tests each) per mineral and for the rock, at most (at least 1).
     pub max_evaluations: u64,
     /// Skip stage 1 (keep the rock file's mineral parameters).
-    #[arg(long, conflicts_with = "stage1_only")]
     pub skip_stage1: bool,
     /// Run stage 1 only.
-    #[arg(long)]
     pub stage1_only: bool,
     /// Also write the calibrated rock file here.
-    #[arg(long)]
     pub write_rock: Option<PathBuf>,
+}
+
+/// The options a calibration can run with: at least one seed and one evaluation, and not
+/// both stages skipped.
+fn check_options(o: &CalibrateOptions) -> Result<()> {
+    if o.seeds == 0 {
+        bail!("invalid value for `seeds`: 0 (at least one specimen per evaluation)");
+    }
+    if o.max_evaluations == 0 {
+        bail!("invalid value for `max_evaluations`: 0 (at least one evaluation)");
+    }
+    if o.skip_stage1 && o.stage1_only {
+        bail!("`skip_stage1` and `stage1_only` exclude each other: nothing would be calibrated");
+    }
+    Ok(())
 }
 
 /// A problem being solved: a mineral (stage 1) or the rock (stage 2).
@@ -769,9 +776,11 @@ fn display_params(stage: u8, x: &[f64]) -> Vec<(String, f64)> {
 /// Run the calibration (module docs). Returns the calibrated rock and every evaluation.
 ///
 /// # Errors
-/// A bad targets or rock file, a packing failure, a test that fails, or an output that cannot
-/// be written.
+/// Options out of range (`seeds` or `max_evaluations` 0, both `skip_stage1` and
+/// `stage1_only`), a bad targets or rock file, a packing failure, a test that fails, or an
+/// output that cannot be written.
 pub fn run(study: &Study, o: &CalibrateOptions, root: &Path) -> Result<(Rock, Vec<Evaluation>)> {
+    check_options(o)?;
     let clock = Instant::now();
     let text = std::fs::read_to_string(&o.targets_path)
         .with_context(|| format!("reading the targets file {}", o.targets_path.display()))?;
@@ -1274,6 +1283,40 @@ fn write_outputs(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn options_out_of_range_are_refused_naming_the_field() {
+        let good = CalibrateOptions {
+            targets_path: PathBuf::from("targets.ron"),
+            size: Size::Tiny,
+            seed: 1,
+            seeds: 1,
+            max_evaluations: 8,
+            skip_stage1: false,
+            stage1_only: false,
+            write_rock: None,
+        };
+        assert!(check_options(&good).is_ok());
+        let e = check_options(&CalibrateOptions {
+            seeds: 0,
+            ..good.clone()
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("`seeds`"), "{e}");
+        let e = check_options(&CalibrateOptions {
+            max_evaluations: 0,
+            ..good.clone()
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("`max_evaluations`"), "{e}");
+        let e = check_options(&CalibrateOptions {
+            skip_stage1: true,
+            stage1_only: true,
+            ..good
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("`stage1_only`"), "{e}");
+    }
 
     #[test]
     fn hoek_brown_m_inverts_the_envelope() {

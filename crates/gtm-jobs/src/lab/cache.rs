@@ -244,7 +244,9 @@ pub fn specimen_cached(
             store_packing(&ppath, rock, spec, &p).map_err(|e| match e {
                 GtmError::Io { path, message } => GtmError::Io {
                     path,
-                    message: format!("{message} (the specimen cache; choose another with --cache)"),
+                    message: format!(
+                        "{message} (the specimen cache; choose another with `cache_dir`)"
+                    ),
                 },
                 e => e,
             })?;
@@ -255,7 +257,7 @@ pub fn specimen_cached(
     store_cached(&path, rock, spec, &s).map_err(|e| match e {
         GtmError::Io { path, message } => GtmError::Io {
             path,
-            message: format!("{message} (the specimen cache; choose another with --cache)"),
+            message: format!("{message} (the specimen cache; choose another with `cache_dir`)"),
         },
         e => e,
     })?;

@@ -93,7 +93,7 @@ pub(crate) fn write(path: &Path, ck: &TestCheckpoint) -> Result<()> {
 ///
 /// # Errors
 /// [`GtmError::Io`] when it cannot be read, [`GtmError::Parse`] when it is not a checkpoint of
-/// this version, [`GtmError::InvalidInput`] naming `--resume` when its inputs differ.
+/// this version, [`GtmError::InvalidInput`] naming `checkpointing.resume` when its inputs differ.
 pub(crate) fn read(path: &Path, inputs: &str) -> Result<(TestCheckpoint, Simulation)> {
     let bytes = std::fs::read(path).map_err(|e| GtmError::Io {
         path: path.display().to_string(),
@@ -123,10 +123,10 @@ pub(crate) fn decode(
         })?;
     if ck.inputs != inputs {
         return Err(GtmError::invalid(
-            "--resume",
+            "checkpointing.resume",
             source,
             "the checkpoint was written for other inputs (rock, specimen, protocol, analysis or \
-             version); run without --resume to start again",
+             version); run without `checkpointing.resume` to start again",
         ));
     }
     let in_file = |e: GtmError| match e {
@@ -518,7 +518,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("--resume") && e.contains("x.checkpoint.bin"),
+            e.contains("checkpointing.resume") && e.contains("x.checkpoint.bin"),
             "{e}"
         );
         let e = decode(&c[..c.len() / 2], "x.checkpoint.bin", INPUTS)

@@ -47,7 +47,7 @@ pub(crate) struct Staging {
 }
 
 fn out_error(dest: &Path, reason: &str) -> GtmError {
-    GtmError::invalid("--out", dest.display(), reason)
+    GtmError::invalid("out_dir", dest.display(), reason)
 }
 
 /// `dest` may be replaced: absent, an empty directory, or a previous run directory.

@@ -217,20 +217,20 @@ impl LabJob {
     }
 
     /// The nominal radius of the specimen \[m\], for [`StressArea::Nominal`]: half the
-    /// diameter of the generated cylinder, or of a particle file's `--diameter-mm`.
+    /// diameter of the generated cylinder, or of a particle file's `diameter_m`.
     ///
     /// # Errors
-    /// [`GtmError::InvalidInput`] naming `--stress-area` for a particle file without a nominal
+    /// [`GtmError::InvalidInput`] naming `stress_area` for a particle file without a nominal
     /// diameter, or a generated box.
     pub fn nominal_radius(&self) -> Result<Real> {
         if let Some(pf) = &self.particles {
             return pf.diameter_m.map(|d| 0.5 * d).ok_or_else(|| {
                 GtmError::invalid(
-                    "--stress-area",
+                    "stress_area",
                     "nominal",
                     format!(
                         "the nominal size of the particles of {} is not known; give it with \
-                         --diameter-mm (or choose auto, or an area in mm^2)",
+                         `particles.diameter_m` (or choose auto, or an area in mm^2)",
                         pf.path.display()
                     ),
                 )
@@ -239,7 +239,7 @@ impl LabJob {
         match self.spec.vessel {
             Vessel::Cylinder { diameter_m, .. } => Ok(0.5 * diameter_m),
             Vessel::Box { .. } => Err(GtmError::invalid(
-                "--stress-area",
+                "stress_area",
                 "nominal",
                 "a box specimen has no nominal radius; give the area in mm^2",
             )),
@@ -254,15 +254,15 @@ impl LabJob {
         };
         let (field, advice) = match protocol {
             Protocol::Triaxial(_) => (
-                "--particles",
+                "particles.path",
                 "the triaxial test takes sigma1 over the section of the confining cylinder about \
                  z, which needs a cylinder of particles",
             ),
             _ if !self.stress_area.is_auto() => return Ok(()),
             _ => (
-                "--stress-area",
-                "give the area (--stress-area <mm2>), or --stress-area nominal with \
-                 --diameter-mm",
+                "stress_area",
+                "give the area (`stress_area` <mm2>), or `stress_area` nominal with \
+                 `particles.diameter_m`",
             ),
         };
         check_round(&specimen.sim.particles, &pf.path, field, advice)
@@ -429,9 +429,9 @@ pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
 ///
 /// # Errors
 /// Those of the protocol (invalid settings name the field), [`GtmError::InvalidInput`] naming
-/// `--out` when `dir` exists and is not a run directory, [`GtmError::Io`] naming the path when a
+/// `out_dir` when `dir` exists and is not a run directory, [`GtmError::Io`] naming the path when a
 /// file cannot be written, and those of [`Checkpointing::resume`] (a checkpoint written for
-/// other inputs names `--resume`).
+/// other inputs names `checkpointing.resume`).
 #[allow(clippy::too_many_arguments)]
 pub fn run_test_in_dir(
     sim: &Simulation,
@@ -459,7 +459,7 @@ pub fn run_test_in_dir(
         && matches!(protocol, Protocol::Triaxial(_) | Protocol::Brazilian(_))
     {
         return Err(GtmError::invalid(
-            "--stress-area",
+            "stress_area",
             format!("{:?}", record.stress_area),
             format!(
                 "the {} test has its own area (the confining wall's section; the disc's 2F/(pi D \
@@ -682,7 +682,7 @@ pub fn run_brazilian_job(
 ) -> Result<TestRun> {
     if let Some(pf) = &job.particles {
         return Err(GtmError::invalid(
-            "--particles",
+            "particles.path",
             pf.path.display(),
             "the Brazilian test runs on generated discs only (the disc axis and thickness of a \
              particle file are not inferred); test particle files with ucs, triaxial or tension",
@@ -713,18 +713,18 @@ fn fmt_mpa(v: f64) -> String {
     s.to_string()
 }
 
-fn check_confinements(confining_mpa: &[f64]) -> Result<()> {
-    if confining_mpa.is_empty() {
+fn check_confinements(confining_stresses_mpa: &[f64]) -> Result<()> {
+    if confining_stresses_mpa.is_empty() {
         return Err(GtmError::invalid(
-            "--confining-mpa",
+            "confining_stresses_mpa",
             "(none)",
             "give at least one confining stress, e.g. 5,10,20,40",
         ));
     }
-    for &c in confining_mpa {
+    for &c in confining_stresses_mpa {
         if !(c.is_finite() && c >= 0.0) {
             return Err(GtmError::invalid(
-                "--confining-mpa",
+                "confining_stresses_mpa",
                 c,
                 "confining stresses are MPa, finite and >= 0",
             ));
@@ -733,30 +733,37 @@ fn check_confinements(confining_mpa: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Triaxial tests at each confining stress in `confining_mpa` \[MPa\] (the other settings from
+/// Triaxial tests at each confining stress in `confining_stresses_mpa` \[MPa\] (the other settings from
 /// `settings`) on one specimen, each written to `<out_dir>/<triaxial_dir_name>`; their reports
 /// are also collected in `<out_dir>/triaxial_set.json`.
 ///
 /// # Errors
-/// [`GtmError::InvalidInput`] naming `--confining-mpa` for an empty list or a negative value;
+/// [`GtmError::InvalidInput`] naming `confining_stresses_mpa` for an empty list or a negative value;
 /// otherwise as [`run_ucs_job`].
 pub fn run_triaxial_job(
     job: &LabJob,
     settings: &TriaxialSettings,
-    confining_mpa: &[f64],
+    confining_stresses_mpa: &[f64],
     progress: &mut ProgressFn,
 ) -> Result<Vec<TestRun>> {
-    check_confinements(confining_mpa)?;
-    if let Some(&c) = confining_mpa.iter().find(|&&c| c == 0.0) {
+    check_confinements(confining_stresses_mpa)?;
+    if let Some(&c) = confining_stresses_mpa.iter().find(|&&c| c == 0.0) {
         return Err(GtmError::invalid(
-            "--confining-mpa",
+            "confining_stresses_mpa",
             c,
             "a triaxial test needs a confining stress above 0; run the uniaxial test (gtm ucs) for 0",
         ));
     }
     let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
-    let runs = triaxial_set(job, &specimen, &cache, settings, confining_mpa, progress)?;
+    let runs = triaxial_set(
+        job,
+        &specimen,
+        &cache,
+        settings,
+        confining_stresses_mpa,
+        progress,
+    )?;
     let reports: Vec<&TestReport> = runs.iter().map(|r| &r.report).collect();
     write_json_atomic(&job.out_dir.join("triaxial_set.json"), &reports)?;
     Ok(runs)
@@ -767,12 +774,12 @@ fn triaxial_set(
     specimen: &Specimen,
     cache: &CacheOutcome,
     settings: &TriaxialSettings,
-    confining_mpa: &[f64],
+    confining_stresses_mpa: &[f64],
     progress: &mut ProgressFn,
 ) -> Result<Vec<TestRun>> {
     let names = class_names(&specimen.classes);
     let mut runs = Vec::new();
-    for &c in confining_mpa {
+    for &c in confining_stresses_mpa {
         let p = Protocol::Triaxial(TriaxialSettings {
             confining_stress_pa: c * 1e6,
             ..*settings
@@ -811,7 +818,7 @@ pub struct EnvelopeRun {
     pub envelope: EnvelopeReport,
 }
 
-/// `gtm envelope`: a uniaxial test (`<out_dir>/ucs`) and triaxial tests at `confining_mpa`
+/// `gtm envelope`: a uniaxial test (`<out_dir>/ucs`) and triaxial tests at `confining_stresses_mpa`
 /// (`<out_dir>/triaxial_<σ3>mpa`) on one specimen, then Hoek-Brown fits of the peak, crack-damage
 /// and crack-initiation stresses (s = 1, s free with σc = the uniaxial peak) and a linear fit
 /// ([`EnvelopeReport::fit`]), written to `<out_dir>/envelope.json` and `<out_dir>/envelope.png`.
@@ -823,11 +830,15 @@ pub fn run_envelope_job(
     job: &LabJob,
     uniaxial: &UniaxialSettings,
     triaxial: &TriaxialSettings,
-    confining_mpa: &[f64],
+    confining_stresses_mpa: &[f64],
     progress: &mut ProgressFn,
 ) -> Result<EnvelopeRun> {
-    check_confinements(confining_mpa)?;
-    let confined: Vec<f64> = confining_mpa.iter().copied().filter(|&c| c > 0.0).collect();
+    check_confinements(confining_stresses_mpa)?;
+    let confined: Vec<f64> = confining_stresses_mpa
+        .iter()
+        .copied()
+        .filter(|&c| c > 0.0)
+        .collect();
     let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     let names = class_names(&specimen.classes);

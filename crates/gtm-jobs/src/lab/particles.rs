@@ -48,7 +48,7 @@ pub struct ParticleFile {
 /// index); `None`: the rock's only mineral.
 ///
 /// # Errors
-/// [`GtmError::InvalidInput`] naming `--mineral` when it names no mineral of the rock, or when it
+/// [`GtmError::InvalidInput`] naming `particles.mineral` when it names no mineral of the rock, or when it
 /// is missing and the rock has several (the message lists them).
 pub fn mineral_index(rock: &Rock, choice: Option<&str>) -> Result<usize> {
     let list = || {
@@ -64,7 +64,7 @@ pub fn mineral_index(rock: &Rock, choice: Option<&str>) -> Result<usize> {
             return Ok(0);
         }
         return Err(GtmError::invalid(
-            "--mineral",
+            "particles.mineral",
             "(none)",
             format!(
                 "{} has {} minerals; say which one the particles and their flat joints are made \
@@ -86,7 +86,7 @@ pub fn mineral_index(rock: &Rock, choice: Option<&str>) -> Result<usize> {
         .position(|m| m.name.eq_ignore_ascii_case(t) || m.abbreviation.eq_ignore_ascii_case(t))
         .ok_or_else(|| {
             GtmError::invalid(
-                "--mineral",
+                "particles.mineral",
                 c,
                 format!("is no mineral of {}; give one of {}", rock.name, list()),
             )
@@ -143,7 +143,7 @@ pub fn min_reach(p: &gtm_core::particles::ParticleStore) -> Real {
 /// `0.71 R0` towards its faces).
 ///
 /// # Errors
-/// [`GtmError::InvalidInput`] naming `field` (`--stress-area`; `--particles` for a test that
+/// [`GtmError::InvalidInput`] naming `field` (`stress_area`; `particles.path` for a test that
 /// takes no area), ending in `advice` (what to do instead).
 pub fn check_round(
     p: &gtm_core::particles::ParticleStore,
@@ -175,8 +175,8 @@ pub fn check_round(
 ///
 /// # Errors
 /// Those of [`read_packing_csv`] (file, line and column; coincident or heavily overlapping
-/// spheres name both lines); [`GtmError::InvalidInput`] naming `--particles` for a file with
-/// fewer than two particles or no touching pair, `--mineral` for an index out of range, and the
+/// spheres name both lines); [`GtmError::InvalidInput`] naming `particles.path` for a file with
+/// fewer than two particles or no touching pair, `particles.mineral` for an index out of range, and the
 /// errors of [`gtm_texture::single_mineral_specimen`].
 pub fn particle_file_specimen(
     rock: &Rock,
@@ -186,7 +186,7 @@ pub fn particle_file_specimen(
     let spheres = read_packing_csv(&pf.path)?;
     if spheres.len() < 2 {
         return Err(GtmError::invalid(
-            "--particles",
+            "particles.path",
             pf.path.display(),
             format!(
                 "the file holds {} particle(s); a specimen needs at least two",
@@ -196,7 +196,7 @@ pub fn particle_file_specimen(
     }
     let Some(min) = rock.minerals.get(pf.mineral) else {
         return Err(GtmError::invalid(
-            "--mineral",
+            "particles.mineral",
             pf.mineral,
             format!(
                 "the rock has {} minerals (0-based index)",
@@ -234,7 +234,7 @@ pub fn particle_file_specimen(
     let s = gtm_texture::single_mineral_specimen(rock, &packed, pf.mineral, progress)?;
     if s.sim.flat_joints().is_empty() {
         return Err(GtmError::invalid(
-            "--particles",
+            "particles.path",
             pf.path.display(),
             "no two particles touch (every gap > 0), so there is nothing to bond; the file must \
              hold a packing whose particles are in contact",
@@ -265,7 +265,7 @@ mod tests {
             })
             .collect();
         assert!(min_reach(&store(&ring)) > 0.99 * 1.05);
-        assert!(check_round(&store(&ring), Path::new("ring.csv"), "--stress-area", "").is_ok());
+        assert!(check_round(&store(&ring), Path::new("ring.csv"), "stress_area", "").is_ok());
         let mut square = Vec::new();
         for i in 0..11 {
             for j in 0..11 {
@@ -278,13 +278,13 @@ mod tests {
         let e = check_round(
             &store(&square),
             Path::new("box.csv"),
-            "--stress-area",
+            "stress_area",
             "give the area",
         )
         .unwrap_err()
         .to_string();
         assert!(
-            e.contains("--stress-area")
+            e.contains("stress_area")
                 && e.contains("cannot be determined")
                 && e.ends_with("give the area)"),
             "{e}"
@@ -300,9 +300,12 @@ mod tests {
         let e = mineral_index(&rock, Some("olivine"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("--mineral") && e.contains("Bt"), "{e}");
+        assert!(e.contains("particles.mineral") && e.contains("Bt"), "{e}");
         let e = mineral_index(&rock, None).unwrap_err().to_string();
-        assert!(e.contains("--mineral") && e.contains("4 minerals"), "{e}");
+        assert!(
+            e.contains("particles.mineral") && e.contains("4 minerals"),
+            "{e}"
+        );
         let one = rock.single_mineral(2).unwrap();
         assert_eq!(mineral_index(&one, None).unwrap(), 0);
     }
