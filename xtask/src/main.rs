@@ -25,7 +25,7 @@ use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use gtm_studies::cases::Size;
+use gtm_studies::cases::SpecimenSize;
 use gtm_studies::executor::Study;
 use gtm_studies::{
     calibrate, convergence, output, report, stability, sweep, workspace_relative, workspace_root,
@@ -56,8 +56,8 @@ enum Job {
         #[arg(long)]
         only: Option<String>,
         /// Specimen size.
-        #[arg(long, value_enum, default_value_t = Size::Tiny)]
-        size: Size,
+        #[arg(long, value_enum, default_value_t = SpecimenSize::Tiny)]
+        size: SpecimenSize,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -70,8 +70,8 @@ enum Job {
         #[arg(long, default_value_t = 3)]
         seeds: u64,
         /// Specimen size (small: 10 x 20 mm cylinder, about 2,200 particles).
-        #[arg(long, value_enum, default_value_t = Size::Small)]
-        size: Size,
+        #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
+        size: SpecimenSize,
         /// Confining stresses of the `confining` sweep, MPa (the uniaxial test is added).
         #[arg(long, value_delimiter = ',', default_values_t = vec![5.0, 10.0, 20.0, 40.0])]
         confining_mpa: Vec<f64>,
@@ -90,8 +90,8 @@ enum Job {
     /// Error against run time of the uniaxial and tension tests, and the recommended setting.
     Convergence {
         /// Specimen size.
-        #[arg(long, value_enum, default_value_t = Size::Small)]
-        size: Size,
+        #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
+        size: SpecimenSize,
         /// Run the stability matrix instead (`cargo xtask stability`, tiny specimens; `--size` is
         /// not used).
         #[arg(long)]
@@ -122,8 +122,8 @@ struct CalibrateArgs {
     #[arg(long = "targets", default_value_os_t = workspace_root().join("data/targets/lac_du_bonnet.ron"))]
     targets_path: PathBuf,
     /// Specimen size of the calibration models (small: the paper's 10 x 20 mm model).
-    #[arg(long, value_enum, default_value_t = Size::Small)]
-    size: Size,
+    #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
+    size: SpecimenSize,
     /// Seed of the (first) specimen.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -255,7 +255,7 @@ fn main() -> Result<()> {
             stability: true,
             run,
             ..
-        } => run_stability(&run, Size::Tiny, None),
+        } => run_stability(&run, SpecimenSize::Tiny, None),
         Job::Convergence { size, run, .. } => {
             let study = run.study(&convergence::study_name(size), convergence::VERSION);
             let rows = convergence::run(&study, size)?;
@@ -344,7 +344,7 @@ fn main() -> Result<()> {
     }
 }
 
-fn run_stability(run: &RunOptions, size: Size, only: Option<&str>) -> Result<()> {
+fn run_stability(run: &RunOptions, size: SpecimenSize, only: Option<&str>) -> Result<()> {
     let study = run.study("stability", stability::VERSION);
     let rows = stability::run(&study, size, only)?;
     stability::print(&rows);

@@ -12,6 +12,7 @@ use gtm_jobs::lab::{
     run_tension_job, run_triaxial_job, run_ucs_job, Checkpointing, EnvelopeRun, LabJob,
     LabProgress, ParticleFile, SpecimenRun, TestRun,
 };
+use gtm_jobs::SpecimenSize;
 use gtm_lab::{
     BrazilianSettings, Confinement, EnvelopeFits, StressArea, TensionSettings, TestReport,
     TriaxialSettings, UniaxialSettings,
@@ -23,13 +24,23 @@ use indicatif::{ProgressBar, ProgressStyle};
 /// The default rock file; the built-in copy is used when it is not found.
 pub const DEFAULT_ROCK: &str = "data/rocks/lac_du_bonnet.ron";
 
-/// Specimen size presets.
+/// The specimen size presets of the lab commands (`--size`): those of [`SpecimenSize`] that
+/// have a Brazilian disc (the studies' tiny cylinder has none).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Size {
+pub enum SizeArg {
     /// Cylinder 10 x 20 mm (Brazilian disc 12 x 6 mm): a few minutes on 2 cores.
     Small,
     /// Cylinder 25 x 50 mm as in Zhao et al. 2021 (Brazilian disc 25 x 12.5 mm).
     Paper,
+}
+
+impl From<SizeArg> for SpecimenSize {
+    fn from(s: SizeArg) -> Self {
+        match s {
+            SizeArg::Small => SpecimenSize::Small,
+            SizeArg::Paper => SpecimenSize::Paper,
+        }
+    }
 }
 
 /// How a triaxial test confines the specimen (`--confinement`).
@@ -124,8 +135,8 @@ pub struct Common {
     #[arg(long, value_name = "FILE")]
     pub rock: Option<PathBuf>,
     /// Specimen size preset
-    #[arg(long, value_enum, default_value_t = Size::Small)]
-    pub size: Size,
+    #[arg(long, value_enum, default_value_t = SizeArg::Small)]
+    pub size: SizeArg,
     /// Specimen diameter in mm (overrides --size)
     #[arg(long, value_name = "MM", value_parser = positive, allow_hyphen_values = true)]
     pub diameter_mm: Option<f64>,
@@ -246,15 +257,15 @@ impl Common {
 
     /// The vessel of `shape` with the size preset and the overrides.
     fn vessel(&self, shape: Shape) -> Vessel {
-        let (d, h) = match (shape, self.size) {
-            // t = D/2; 6 mm is the largest grain seed of Lac du Bonnet (plagioclase).
-            (Shape::Disc, Size::Small) => (12.0, 6.0),
-            (Shape::Disc, Size::Paper) => (25.0, 12.5),
-            (_, Size::Small) => (10.0, 20.0),
-            (_, Size::Paper) => (25.0, 50.0),
+        let size = SpecimenSize::from(self.size);
+        let (d, h) = match shape {
+            Shape::Disc => size
+                .disc_dimensions_m()
+                .unwrap_or_else(|| size.dimensions_m()),
+            _ => size.dimensions_m(),
         };
-        let d = self.diameter_mm.unwrap_or(d) * 1e-3;
-        let h = self.height_mm.unwrap_or(h) * 1e-3;
+        let d = self.diameter_mm.map_or(d, |v| v * 1e-3);
+        let h = self.height_mm.map_or(h, |v| v * 1e-3);
         match shape {
             Shape::Box => Vessel::Box { size_m: [d, d, h] },
             _ => Vessel::Cylinder {

@@ -9,6 +9,8 @@
 //!   virtual test with its checkpoints, and one run directory with `summary.json`,
 //!   `history.csv`, `cracks.csv`, VTU frames with `.pvd` indexes, PNG plots and `run.ron`.
 //! * [`lock`]: one process per run directory ([`lock::RunLock`], `<dir>.lock` beside it).
+//! * [`size`]: the specimen size presets ([`SpecimenSize`]: tiny, small, paper) of the lab
+//!   commands and the studies.
 //!
 //! Everything is SI. All errors are [`gtm_core::GtmError`]; they name the field of the job (for
 //! example `out_dir`, `resume`), never a command-line flag: the CLI says which flag sets a
@@ -19,6 +21,9 @@
 pub mod lab;
 pub mod lock;
 pub mod runner;
+pub mod size;
+
+pub use size::SpecimenSize;
 
 pub use runner::{
     check_scene_file, run_scene, run_scene_file, RunOutputs, RunSummary, SceneCheck, StopReason,

@@ -42,7 +42,7 @@
 #![allow(clippy::needless_range_loop)] // small dense linear algebra reads better with indices
 
 use crate::cases::{
-    prepared, run_test, Protocols, SimOverrides, Size, SpecimenSummary, TestOutcome,
+    prepared, run_test, Protocols, SimOverrides, SpecimenSize, SpecimenSummary, TestOutcome,
 };
 use crate::executor::{partition, Study, StudyCase};
 use crate::output::{num, write_text, Table};
@@ -546,7 +546,7 @@ pub fn run_case(case: &CalibrationCase, packed: &PackedSpecimen) -> Result<CaseO
 }
 
 /// The three tests of an evaluation.
-pub fn protocols(size: Size, sigma3_mpa: f64) -> [Protocol; 3] {
+pub fn protocols(size: SpecimenSize, sigma3_mpa: f64) -> [Protocol; 3] {
     let mut p = Protocols::study(size);
     // Only the peak matters here: stop once the stress is 10 % below it.
     p.uniaxial.stop_fraction = 0.9;
@@ -678,7 +678,7 @@ pub struct CalibrateOptions {
     /// Targets file (RON; the shipped one is `data/targets/lac_du_bonnet.ron`).
     pub targets_path: PathBuf,
     /// Specimen size of the calibration models (small: the paper's 10 x 20 mm model).
-    pub size: Size,
+    pub size: SpecimenSize,
     /// Seed of the (first) specimen.
     pub seed: u64,
     /// Specimens per evaluation (seeds `seed`, `seed + 1`, …; at least 1): each result is the
@@ -1288,7 +1288,7 @@ mod tests {
     fn options_out_of_range_are_refused_naming_the_field() {
         let good = CalibrateOptions {
             targets_path: PathBuf::from("targets.ron"),
-            size: Size::Tiny,
+            size: SpecimenSize::Tiny,
             seed: 1,
             seeds: 1,
             max_evaluations: 8,
@@ -1481,7 +1481,7 @@ mod tests {
     /// and a direct tensile strength below the flat joints' own tensile strength (58 MPa).
     #[test]
     fn a_single_mineral_case_runs_on_flat_joints_only() {
-        let rock = Size::Tiny.rock(crate::cases::lac_du_bonnet());
+        let rock = SpecimenSize::Tiny.rock(crate::cases::lac_du_bonnet());
         let spec = SpecimenSpec::new(
             gtm_texture::Vessel::Cylinder {
                 diameter_m: 4e-3,
@@ -1497,7 +1497,7 @@ mod tests {
             mineral: Some(2),
             spec,
             sim: SimOverrides::default(),
-            test: protocols(Size::Tiny, 20.0)[1],
+            test: protocols(SpecimenSize::Tiny, 20.0)[1],
         };
         let out = run_case(&case, &packed).unwrap();
         assert_eq!(out.specimen.parallel_bonds, 0);

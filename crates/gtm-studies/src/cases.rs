@@ -16,12 +16,13 @@
 use anyhow::{Context, Result};
 use gtm_core::GtmError;
 use gtm_jobs::lab::{class_names, specimen_cached, CacheOutcome, Protocol};
+pub use gtm_jobs::size::SpecimenSize;
 use gtm_lab::{
     run_direct_tension, run_triaxial, run_uniaxial, ReportContext, ReportOptions, TensionSettings,
     TestReport, TriaxialSettings, UniaxialSettings,
 };
 use gtm_sim::{EnergyLedger, Simulation};
-use gtm_texture::{Rock, Specimen, SpecimenSpec, Vessel};
+use gtm_texture::{Rock, Specimen, SpecimenSpec};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -37,65 +38,6 @@ pub fn lac_du_bonnet() -> Rock {
     .expect("the shipped rock file is valid")
 }
 
-/// Specimen size presets of the studies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-pub enum Size {
-    /// 6 × 12 mm cylinder, `R_min` 0.3 mm (about 800 particles; seconds per test): smoke runs
-    /// and the stability matrix.
-    Tiny,
-    /// 10 × 20 mm cylinder with the rock file's `R_min` (0.35 mm: about 2,200 particles, the
-    /// paper's small model).
-    Small,
-    /// 25 × 50 mm cylinder with the rock file's `R_min` (about 35,000 particles, the paper's
-    /// specimen; hours).
-    Paper,
-}
-
-impl Size {
-    /// Diameter and height \[m\].
-    pub fn dimensions_m(self) -> (f64, f64) {
-        match self {
-            Size::Tiny => (6.0 * MM, 12.0 * MM),
-            Size::Small => (10.0 * MM, 20.0 * MM),
-            Size::Paper => (25.0 * MM, 50.0 * MM),
-        }
-    }
-
-    /// The cylinder vessel.
-    pub fn vessel(self) -> Vessel {
-        let (d, h) = self.dimensions_m();
-        Vessel::Cylinder {
-            diameter_m: d,
-            height_m: h,
-        }
-    }
-
-    /// `R_min` to use instead of the rock file's, if any \[m\].
-    pub fn radius_min_m(self) -> Option<f64> {
-        match self {
-            Size::Tiny => Some(0.3 * MM),
-            Size::Small | Size::Paper => None,
-        }
-    }
-
-    /// Name used in outputs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Size::Tiny => "tiny",
-            Size::Small => "small",
-            Size::Paper => "paper",
-        }
-    }
-
-    /// The rock with this size's `R_min` override.
-    pub fn rock(self, mut rock: Rock) -> Rock {
-        if let Some(r) = self.radius_min_m() {
-            rock.packing.radius_min = r;
-        }
-        rock
-    }
-}
-
 /// What specimen to test: the rock (SI, every override applied) and the spec.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SpecimenInputs {
@@ -108,7 +50,7 @@ pub struct SpecimenInputs {
 impl SpecimenInputs {
     /// A specimen of `size` from `rock` with aspect ratio `ar`, dip angle `dip_deg` (dip
     /// direction 0) and `seed`.
-    pub fn new(rock: &Rock, size: Size, ar: f64, dip_deg: f64, seed: u64) -> Self {
+    pub fn new(rock: &Rock, size: SpecimenSize, ar: f64, dip_deg: f64, seed: u64) -> Self {
         SpecimenInputs {
             rock: size.rock(rock.clone()),
             spec: SpecimenSpec {
@@ -170,7 +112,7 @@ pub struct Protocols {
 impl Protocols {
     /// Platens 0.05 m/s each, grips 0.01 m/s each, 1000-step ramps, a sample every 50 steps,
     /// grips `min(2.5 mm, H/5)` thick.
-    pub fn study(size: Size) -> Self {
+    pub fn study(size: SpecimenSize) -> Self {
         let (_, h) = size.dimensions_m();
         Protocols {
             uniaxial: UniaxialSettings {
@@ -631,7 +573,7 @@ mod tests {
     #[test]
     fn sizes_and_protocols_are_valid() {
         let rock = lac_du_bonnet();
-        for s in [Size::Tiny, Size::Small, Size::Paper] {
+        for s in [SpecimenSize::Tiny, SpecimenSize::Small, SpecimenSize::Paper] {
             let i = SpecimenInputs::new(&rock, s, 2.0, 30.0, 1);
             i.rock.validate().unwrap();
             i.spec.vessel.validate().unwrap();
@@ -639,9 +581,12 @@ mod tests {
             p.uniaxial.validate().unwrap();
             assert!(2.0 * p.tension.grip_thickness_m < s.dimensions_m().1);
         }
-        assert_eq!(Size::Tiny.rock(rock.clone()).packing.radius_min, 0.3e-3);
         assert_eq!(
-            Size::Small.rock(rock.clone()).packing.radius_min,
+            SpecimenSize::Tiny.rock(rock.clone()).packing.radius_min,
+            0.3e-3
+        );
+        assert_eq!(
+            SpecimenSize::Small.rock(rock.clone()).packing.radius_min,
             rock.packing.radius_min
         );
     }
@@ -672,13 +617,13 @@ mod tests {
     #[test]
     fn a_lab_case_runs_both_tests() {
         let rock = lac_du_bonnet();
-        let mut specimen = SpecimenInputs::new(&rock, Size::Tiny, 2.0, 30.0, 3);
+        let mut specimen = SpecimenInputs::new(&rock, SpecimenSize::Tiny, 2.0, 30.0, 3);
         specimen.rock.packing.radius_min = 0.45e-3;
-        specimen.spec.vessel = Vessel::Cylinder {
+        specimen.spec.vessel = gtm_texture::Vessel::Cylinder {
             diameter_m: 6e-3,
             height_m: 8e-3,
         };
-        let p = Protocols::study(Size::Tiny);
+        let p = Protocols::study(SpecimenSize::Tiny);
         let case = LabCase {
             label: "mini".into(),
             algorithm_version: gtm_texture::ALGORITHM_VERSION,

@@ -24,7 +24,7 @@
 
 use crate::cases::{
     lac_du_bonnet, run_lab_case, specimen_cache_dir, LabCase, LabOutcome, Protocols, SimOverrides,
-    Size, SpecimenInputs,
+    SpecimenInputs, SpecimenSize,
 };
 use crate::executor::Study;
 use crate::output::{num, write_csv, write_text, Table};
@@ -65,15 +65,15 @@ pub const FACTORS: &[(&str, &[f64], f64)] = &[
 ];
 
 /// The study name: `convergence`, with `-<size>` unless the size is `small`.
-pub fn study_name(size: Size) -> String {
+pub fn study_name(size: SpecimenSize) -> String {
     match size {
-        Size::Small => "convergence".into(),
+        SpecimenSize::Small => "convergence".into(),
         s => format!("convergence-{}", s.name()),
     }
 }
 
 /// The cases (deduplicated: the baseline is shared by every factor) and the levels.
-pub fn cases(size: Size) -> (Vec<LabCase>, Vec<Level>) {
+pub fn cases(size: SpecimenSize) -> (Vec<LabCase>, Vec<Level>) {
     let rock = lac_du_bonnet();
     let base_p = Protocols::study(size);
     let base_specimen = SpecimenInputs::new(&rock, size, 1.0, 0.0, 1);
@@ -264,7 +264,7 @@ pub fn recommend_per_quantity(rows: &[ErrorRow]) -> Vec<(&'static str, [Option<&
 ///
 /// # Errors
 /// When the executor or the writing fails.
-pub fn run(study: &Study, size: Size) -> Result<Vec<ErrorRow>> {
+pub fn run(study: &Study, size: SpecimenSize) -> Result<Vec<ErrorRow>> {
     let (cs, levels) = cases(size);
     let cache = specimen_cache_dir(&study.results_dir);
     let runs = study.run(&cs, |c| run_lab_case(c, Some(&cache)))?;
@@ -333,7 +333,7 @@ pub fn table(rows: &[ErrorRow]) -> Table {
 
 fn write_outputs(
     dir: &Path,
-    size: Size,
+    size: SpecimenSize,
     rows: &[ErrorRow],
     failures: &[(String, String)],
 ) -> Result<()> {
@@ -460,7 +460,7 @@ mod tests {
 
     #[test]
     fn the_baseline_is_shared_and_every_factor_has_one_reference() {
-        let (cs, levels) = cases(Size::Small);
+        let (cs, levels) = cases(SpecimenSize::Small);
         let n_levels: usize = FACTORS.iter().map(|f| f.1.len()).sum();
         assert_eq!(levels.len(), n_levels);
         // The baseline appears once per factor but is one case.

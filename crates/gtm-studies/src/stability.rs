@@ -1,7 +1,7 @@
 //! `cargo xtask stability`: the stability matrix of issue 6 on small, fast specimens.
 //!
 //! Every case is one test on a tiny textured specimen (6 × 12 mm, `R_min` 0.3 mm, about 800
-//! particles, seconds; see [`Size::Tiny`]) with one thing pushed to an extreme:
+//! particles, seconds; see [`SpecimenSize::Tiny`]) with one thing pushed to an extreme:
 //!
 //! | case | what |
 //! |---|---|
@@ -32,7 +32,7 @@
 
 use crate::cases::{
     lac_du_bonnet, prepared, run_test, specimen, specimen_cache_dir, LabCase, Protocols,
-    SimOverrides, Size, SpecimenInputs, SpecimenSummary, TestAttempt,
+    SimOverrides, SpecimenInputs, SpecimenSize, SpecimenSummary, TestAttempt,
 };
 use crate::executor::{Study, StudyCase};
 use crate::output::{num, sci, write_csv, write_text, Table};
@@ -259,7 +259,7 @@ pub fn classify(
 }
 
 /// The matrix of cases on specimens of `size` (see the module docs).
-pub fn cases(size: Size) -> Vec<StabilityCase> {
+pub fn cases(size: SpecimenSize) -> Vec<StabilityCase> {
     let base_rock = lac_du_bonnet();
     let protocols = Protocols::study(size);
     let uniaxial = Protocol::Uniaxial(protocols.uniaxial);
@@ -531,7 +531,7 @@ pub struct MatrixRow {
 ///
 /// # Errors
 /// When the executor or the writing fails.
-pub fn run(study: &Study, size: Size, only: Option<&str>) -> Result<Vec<MatrixRow>> {
+pub fn run(study: &Study, size: SpecimenSize, only: Option<&str>) -> Result<Vec<MatrixRow>> {
     let mut cs = cases(size);
     if let Some(f) = only {
         cs.retain(|c| c.name.contains(f));
@@ -632,7 +632,7 @@ fn matrix_table(rows: &[MatrixRow]) -> Table {
     t
 }
 
-fn write_matrix(dir: &Path, size: Size, rows: &[MatrixRow]) -> Result<()> {
+fn write_matrix(dir: &Path, size: SpecimenSize, rows: &[MatrixRow]) -> Result<()> {
     let t = matrix_table(rows);
     write_csv(&dir.join("matrix.csv"), &t)?;
     let n_ok = rows
@@ -698,7 +698,7 @@ mod tests {
     /// the rock must fit in its 6 mm),
     /// so that the test runs in about a second.
     fn mini(name: &str) -> StabilityCase {
-        let mut c = cases(Size::Tiny)
+        let mut c = cases(SpecimenSize::Tiny)
             .into_iter()
             .find(|c| c.name == name)
             .unwrap();
@@ -714,7 +714,10 @@ mod tests {
     /// matrix) has its own, wider tolerance.
     #[test]
     fn energy_tolerances() {
-        let names: Vec<String> = cases(Size::Tiny).into_iter().map(|c| c.name).collect();
+        let names: Vec<String> = cases(SpecimenSize::Tiny)
+            .into_iter()
+            .map(|c| c.name)
+            .collect();
         assert!(names.iter().any(|n| n == "friction-100"));
         for n in &names {
             let t = energy_tolerance(n);
@@ -728,7 +731,10 @@ mod tests {
 
     #[test]
     fn the_matrix_covers_the_issue() {
-        let names: Vec<String> = cases(Size::Tiny).into_iter().map(|c| c.name).collect();
+        let names: Vec<String> = cases(SpecimenSize::Tiny)
+            .into_iter()
+            .map(|c| c.name)
+            .collect();
         for n in [
             "stiffness-contrast-1e3",
             "radius-ratio-5",
@@ -743,7 +749,7 @@ mod tests {
         ] {
             assert!(names.iter().any(|m| m == n), "{n} missing");
         }
-        let c = cases(Size::Tiny);
+        let c = cases(SpecimenSize::Tiny);
         let soft = c
             .iter()
             .find(|c| c.name == "stiffness-contrast-1e3")

@@ -20,7 +20,7 @@
 
 use crate::cases::{
     lac_du_bonnet, run_lab_case, specimen_cache_dir, LabCase, LabOutcome, Protocols, SimOverrides,
-    Size, SpecimenInputs,
+    SpecimenInputs, SpecimenSize,
 };
 use crate::executor::{partition, Failures, Study, StudyCase};
 use crate::output::{num, slope, write_csv, write_text, Stat, Table};
@@ -37,7 +37,8 @@ use std::path::Path;
 pub const VERSION: u32 = 1;
 
 /// Which sweep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum SweepKind {
     /// Aspect ratio 1, 2, 3 at dip 0 (Figs. 14, 15, 18).
     AspectRatio,
@@ -83,7 +84,7 @@ pub struct SweepOptions {
     /// Seeds per case (1, 2, …).
     pub seeds: u64,
     /// Specimen size.
-    pub size: Size,
+    pub size: SpecimenSize,
     /// Confining stresses of the `confining` sweep \[MPa\] (0 = the uniaxial test).
     pub confining_mpa: Vec<f64>,
     /// The rock (SI; the shipped Lac du Bonnet file unless `--rock` names another).
@@ -97,7 +98,7 @@ pub struct SweepOptions {
 
 impl SweepOptions {
     /// A sweep of the shipped Lac du Bonnet rock.
-    pub fn new(kind: SweepKind, seeds: u64, size: Size, confining_mpa: Vec<f64>) -> Self {
+    pub fn new(kind: SweepKind, seeds: u64, size: SpecimenSize, confining_mpa: Vec<f64>) -> Self {
         SweepOptions {
             kind,
             seeds,
@@ -132,12 +133,12 @@ impl StudyCase for SweepCase {
 /// when the triaxial tests confine with the membrane.
 pub fn study_name(
     kind: SweepKind,
-    size: Size,
+    size: SpecimenSize,
     rock_file: Option<&str>,
     confinement: Confinement,
 ) -> String {
     let mut n = match size {
-        Size::Small => format!("sweep-{}", kind.name()),
+        SpecimenSize::Small => format!("sweep-{}", kind.name()),
         s => format!("sweep-{}-{}", kind.name(), s.name()),
     };
     if let Some(f) = rock_file {
@@ -1013,7 +1014,7 @@ mod tests {
 
     #[test]
     fn case_lists_follow_the_issue() {
-        let o = SweepOptions::new(SweepKind::AspectRatio, 2, Size::Small, vec![]);
+        let o = SweepOptions::new(SweepKind::AspectRatio, 2, SpecimenSize::Small, vec![]);
         let c = cases(&o);
         assert_eq!(c.len(), 6);
         assert_eq!(c[0].lab.specimen.spec.aspect_ratio, Some(1.0));
@@ -1054,31 +1055,44 @@ mod tests {
         assert_eq!(
             study_name(
                 SweepKind::Confining,
-                Size::Tiny,
+                SpecimenSize::Tiny,
                 None,
                 Confinement::Membrane
             ),
             "sweep-confining-tiny-membrane"
         );
         assert_eq!(
-            study_name(SweepKind::DipAngle, Size::Small, None, Confinement::Wall),
+            study_name(
+                SweepKind::DipAngle,
+                SpecimenSize::Small,
+                None,
+                Confinement::Wall
+            ),
             "sweep-dip-angle"
         );
         assert_eq!(
-            study_name(SweepKind::DipAngle, Size::Tiny, None, Confinement::Wall),
+            study_name(
+                SweepKind::DipAngle,
+                SpecimenSize::Tiny,
+                None,
+                Confinement::Wall
+            ),
             "sweep-dip-angle-tiny"
         );
         assert_eq!(
             study_name(
                 SweepKind::AspectRatio,
-                Size::Small,
+                SpecimenSize::Small,
                 Some("x/ldb_calibrated.ron"),
                 Confinement::Wall
             ),
             "sweep-aspect-ratio-ldb_calibrated"
         );
         // The shipped rock's cases keep their keys: the rock in them is the shipped one.
-        assert_eq!(c[0].lab.specimen.rock, Size::Small.rock(lac_du_bonnet()));
+        assert_eq!(
+            c[0].lab.specimen.rock,
+            SpecimenSize::Small.rock(lac_du_bonnet())
+        );
     }
 
     #[test]
