@@ -299,12 +299,7 @@ impl Common {
             job.threads = self.threads;
             return Ok(job);
         }
-        if let Some(m) = rock
-            .minerals
-            .iter()
-            .max_by(|a, b| a.seed_diameter_max.total_cmp(&b.seed_diameter_max))
-            .filter(|m| m.seed_diameter_max > spec.vessel.min_extent())
-        {
+        if let Some((_, m)) = gtm_texture::oversized_seeds(&rock, &spec.vessel) {
             let (d, h) = match spec.vessel {
                 Vessel::Cylinder {
                     diameter_m,

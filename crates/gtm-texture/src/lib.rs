@@ -19,7 +19,7 @@ pub mod texture;
 pub use genesis::{pack, PackedSpecimen, Vessel};
 pub use rock::Rock;
 pub use stats::SpecimenStats;
-pub use texture::{ClassKind, ContactClass};
+pub use texture::{check_seeds_fit, oversized_seeds, ClassKind, ContactClass};
 
 use gtm_core::material::Material;
 use gtm_core::particles::ParticleStore;

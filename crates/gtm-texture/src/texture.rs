@@ -3,7 +3,7 @@
 
 use crate::genesis::Vessel;
 use crate::mix::boundary_params;
-use crate::rock::{GrainShape, MicroParams, Rock};
+use crate::rock::{GrainShape, MicroParams, Mineral, Rock};
 use gtm_contact::{
     BondStrength, FlatJointParams, LinearParams, Microstructure, ParallelBondParams,
 };
@@ -62,6 +62,40 @@ pub fn spheroid(shape: &GrainShape, r: Real) -> (Vec3, Real, Real) {
     (Vec3::new(cz * cy, sz * cy, -sy), lam * lam * r, r / lam)
 }
 
+/// The mineral whose grain seeds do not fit in `vessel`, with its index: the one with the
+/// largest seeds (`seed_diameter_max`), when they are larger than the smallest extent of the
+/// vessel. `None` when every seed fits.
+pub fn oversized_seeds<'a>(rock: &'a Rock, vessel: &Vessel) -> Option<(usize, &'a Mineral)> {
+    rock.minerals
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.seed_diameter_max.total_cmp(&b.1.seed_diameter_max))
+        .filter(|(_, m)| m.seed_diameter_max > vessel.min_extent())
+}
+
+/// Check that every grain seed of `rock` fits in `vessel` ([`oversized_seeds`]): the texture
+/// grows grains from seeds placed inside the vessel. Run before any packing by the jobs, and
+/// by [`place_seeds`].
+///
+/// # Errors
+/// [`GtmError::InvalidInput`] naming `minerals[m].seed_diameter_max_mm` of the mineral with
+/// the largest seeds when they are larger than the smallest extent of the vessel.
+pub fn check_seeds_fit(rock: &Rock, vessel: &Vessel) -> Result<()> {
+    match oversized_seeds(rock, vessel) {
+        Some((k, m)) => Err(GtmError::invalid(
+            format!("minerals[{k}].seed_diameter_max_mm"),
+            m.seed_diameter_max * 1e3,
+            format!(
+                "the {} grain seed is larger than the specimen (smallest extent {} mm): make the \
+                 specimen larger or use a rock with smaller seeds",
+                m.name,
+                vessel.min_extent() * 1e3
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Step 1: distribute the grain seeds as a packing (Zhao et al. 2021 step 1: Potyondy's material
 /// genesis at the seed scale). For each mineral, diameters uniform in `[D_min, D_max]` are drawn
 /// (stream `rng_stream(seed, 100 + m)`) until the mineral's seed volume reaches
@@ -84,17 +118,8 @@ pub fn place_seeds(
 ) -> Result<SeedPlacement> {
     let v = vessel.volume();
     let mut list: Vec<(Real, u32)> = Vec::new();
+    check_seeds_fit(rock, vessel)?;
     for (m, min) in rock.minerals.iter().enumerate() {
-        if min.seed_diameter_max > vessel.min_extent() {
-            return Err(GtmError::invalid(
-                format!("minerals[{m}].seed_diameter_max_mm"),
-                min.seed_diameter_max * 1e3,
-                format!(
-                    "the grain seed is larger than the specimen (smallest extent {} mm)",
-                    vessel.min_extent() * 1e3
-                ),
-            ));
-        }
         let target = weights[m] * SEED_FILL * v;
         let mut rng = rng_stream(seed, 100 + m as u64);
         let mut vol = 0.0;
@@ -460,6 +485,27 @@ pub fn bond_for(
 mod tests {
     use super::*;
     use crate::rock::LAC_DU_BONNET_RON;
+
+    #[test]
+    fn the_largest_seeds_must_fit_in_the_smallest_extent() {
+        let rock = Rock::from_ron_str(LAC_DU_BONNET_RON, "ldb").unwrap();
+        let cylinder = |d: Real, h: Real| Vessel::Cylinder {
+            diameter_m: d,
+            height_m: h,
+        };
+        // The largest seeds of Lac du Bonnet are 6 mm (mineral 0).
+        assert!(oversized_seeds(&rock, &cylinder(6e-3, 12e-3)).is_none());
+        assert!(check_seeds_fit(&rock, &cylinder(10e-3, 6e-3)).is_ok());
+        let (k, m) = oversized_seeds(&rock, &cylinder(10e-3, 5e-3)).unwrap();
+        assert_eq!((k, m.seed_diameter_max), (0, 6e-3));
+        let e = check_seeds_fit(&rock, &cylinder(5e-3, 10e-3))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("minerals[0].seed_diameter_max_mm") && e.contains("smallest extent 5 mm"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn spheroid_keeps_volume_and_axis() {

@@ -187,31 +187,6 @@ pub fn store_cached(
     write_atomic(path, &bytes)
 }
 
-/// Check, before any packing, that every grain seed of the rock fits in the specimen (the
-/// texture refuses seeds larger than the smallest extent of the vessel).
-///
-/// # Errors
-/// [`GtmError::InvalidInput`] naming `spec.vessel` and the mineral whose seeds are too large.
-pub fn check_seeds_fit(rock: &Rock, spec: &SpecimenSpec) -> Result<()> {
-    let extent = spec.vessel.min_extent();
-    match rock
-        .minerals
-        .iter()
-        .max_by(|a, b| a.seed_diameter_max.total_cmp(&b.seed_diameter_max))
-    {
-        Some(m) if m.seed_diameter_max > extent => Err(GtmError::invalid(
-            "spec.vessel",
-            format!("smallest extent {} mm", extent * 1e3),
-            format!(
-                "the {} grain seeds of the rock reach {} mm and must fit in the specimen: make it larger or use a rock with smaller seeds",
-                m.name,
-                m.seed_diameter_max * 1e3
-            ),
-        )),
-        _ => Ok(()),
-    }
-}
-
 /// The specimen of `rock` and `spec`: loaded from `cache_dir` when it holds it, otherwise
 /// generated with [`gtm_texture::generate`] (`progress(stage, fraction)`) and stored there.
 /// Without a cache directory the specimen is always generated.
@@ -225,7 +200,7 @@ pub fn specimen_cached(
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<(Specimen, CacheOutcome)> {
     spec.vessel.validate()?;
-    check_seeds_fit(rock, spec)?;
+    gtm_texture::check_seeds_fit(rock, &spec.vessel)?;
     let Some(dir) = cache_dir else {
         return Ok((
             gtm_texture::generate(rock, spec, progress)?,

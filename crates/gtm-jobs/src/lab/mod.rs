@@ -60,8 +60,7 @@ pub use particles::{
 pub use checkpoint::{checkpoint_path, Checkpointing};
 
 pub use cache::{
-    cache_file, check_seeds_fit, load_cached, specimen_cached, store_cached, CacheOutcome,
-    CACHE_FORMAT,
+    cache_file, load_cached, specimen_cached, store_cached, CacheOutcome, CACHE_FORMAT,
 };
 pub use files::{CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS};
 
