@@ -26,5 +26,5 @@ pub mod size;
 pub use size::SpecimenSize;
 
 pub use runner::{
-    check_scene_file, run_scene, run_scene_file, RunOutputs, RunSummary, SceneCheck, StopReason,
+    check_scene_file, run_scene, run_scene_file, RunOutputs, RunStopReason, RunSummary, SceneCheck,
 };

@@ -87,10 +87,11 @@ impl RunOutputs {
     }
 }
 
-/// Why a run ended.
+/// Why a `gtm run` ended (`stop_reason` of `summary.json`). Not the stop reason of a lab test
+/// (`gtm_lab::uniaxial::StopReason`: post-peak or step budget).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum StopReason {
+pub enum RunStopReason {
     /// `run.steps` steps were taken.
     MaxSteps,
     /// The simulated time reached `run.end_time_s`.
@@ -175,7 +176,7 @@ pub struct RunSummary {
     /// Steps of this invocation per wall-clock second.
     pub steps_per_second: Real,
     /// Why the run ended.
-    pub stop_reason: StopReason,
+    pub stop_reason: RunStopReason,
     /// Final unbalanced-force ratio \[-\].
     pub unbalanced_force_ratio: Real,
     /// Active ball–ball contacts at the end.
@@ -429,7 +430,7 @@ fn frame_step(file: &str) -> Option<u64> {
 fn summary_of(
     scene: &Scene,
     sim: &Simulation,
-    stop: StopReason,
+    stop: RunStopReason,
     error: Option<String>,
     resumed_from: Option<u64>,
     started: Instant,
@@ -510,7 +511,7 @@ struct EarlyFailure<'a> {
     gtm_version: &'a str,
     scene: &'a str,
     seed: u64,
-    stop_reason: StopReason,
+    stop_reason: RunStopReason,
     run_time_s: Real,
 }
 
@@ -523,7 +524,7 @@ fn write_early_failure(scene: &Scene, out: &RunOutputs, e: &GtmError, started: I
             gtm_version: env!("CARGO_PKG_VERSION"),
             scene: &scene.name,
             seed: scene.seed,
-            stop_reason: StopReason::Failed,
+            stop_reason: RunStopReason::Failed,
             run_time_s: started.elapsed().as_secs_f64(),
         },
     );
@@ -660,7 +661,7 @@ pub fn run_scene(
     let mut last_history = have_row.then_some(first_step);
     let mut last_vtu = None;
     let mut last_ckpt = None;
-    let mut body = || -> Result<StopReason> {
+    let mut body = || -> Result<RunStopReason> {
         if resuming {
             if out.pvd.exists() {
                 let text = std::fs::read_to_string(&out.pvd)
@@ -688,10 +689,10 @@ pub fn run_scene(
         progress(sim.step, run.steps);
         loop {
             if sim.step >= run.steps {
-                return Ok(StopReason::MaxSteps);
+                return Ok(RunStopReason::MaxSteps);
             }
             if run.end_time_s.is_some_and(|t| sim.time >= t) {
-                return Ok(StopReason::EndTime);
+                return Ok(RunStopReason::EndTime);
             }
             sim.step()?;
             let s = sim.step;
@@ -712,7 +713,7 @@ pub fn run_scene(
             }
             progress(s, run.steps);
             if stop {
-                return Ok(StopReason::Equilibrium);
+                return Ok(RunStopReason::Equilibrium);
             }
         }
     };
@@ -749,7 +750,7 @@ pub fn run_scene(
             let summary = summary_of(
                 scene,
                 &sim,
-                StopReason::Failed,
+                RunStopReason::Failed,
                 Some(e.to_string()),
                 resumed_from,
                 started,
@@ -808,7 +809,7 @@ mod tests {
         let scene = tiny(&run_steps(200));
         let s = go(&scene, &dir, false).unwrap();
         assert_eq!(s.steps, 200);
-        assert_eq!(s.stop_reason, StopReason::MaxSteps);
+        assert_eq!(s.stop_reason, RunStopReason::MaxSteps);
         let out = RunOutputs::new(&dir);
         for p in [
             &out.run_ron,
@@ -949,7 +950,7 @@ mod tests {
             run: (steps: 1000, stop_when_unbalanced_below: 1.0e3, history_interval_steps: 2))"#;
         let scene = parse_scene(text, "pair.ron").unwrap();
         let s = run_scene(&scene, t.path(), &t.path().join("o"), &mut |_, _| {}, false).unwrap();
-        assert_eq!(s.stop_reason, StopReason::Equilibrium);
+        assert_eq!(s.stop_reason, RunStopReason::Equilibrium);
         assert_eq!(s.steps, 2);
         // end_time_s stops by time.
         let text = text.replace("stop_when_unbalanced_below: 1.0e3", "end_time_s: 1.0e-6");
@@ -962,7 +963,7 @@ mod tests {
             false,
         )
         .unwrap();
-        assert_eq!(s.stop_reason, StopReason::EndTime);
+        assert_eq!(s.stop_reason, RunStopReason::EndTime);
         assert!(s.simulated_time_s >= 1.0e-6 && s.simulated_time_s < 1.0e-6 + 2.0 * s.dt_s);
     }
 
