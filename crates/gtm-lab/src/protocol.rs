@@ -149,15 +149,16 @@ pub fn run_test<T: LabTest>(
     mut progress: impl FnMut(u64, Real),
 ) -> Result<T::Result> {
     let mut run = T::start(sim, settings, stress_area)?;
-    let r = (|| {
-        while !run.advance(sim, u64::MAX, &mut progress)? {}
-        Ok(())
-    })();
-    if let Err(e) = r {
-        run.release(sim);
-        return Err(e);
+    loop {
+        match run.advance(sim, u64::MAX, &mut progress) {
+            Ok(true) => return run.finish(sim),
+            Ok(false) => {}
+            Err(e) => {
+                run.release(sim);
+                return Err(e);
+            }
+        }
     }
-    run.finish(sim)
 }
 
 /// `stress_area` must be [`StressArea::Auto`] for a test with its own area (`test` names it).
