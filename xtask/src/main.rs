@@ -5,33 +5,31 @@
 //!   full step) and print their throughput (pairs or contacts per second) in one table.
 //! * `cargo xtask ci`: what CI runs (`.ci/run`): fmt check, clippy with `-D warnings`, the tests,
 //!   the doc build.
-//! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`stability`]).
-//! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps ([`sweep`]).
-//! * `cargo xtask convergence`: error against run time ([`convergence`]).
-//! * `cargo xtask calibrate`: the two-stage calibration to the targets file ([`calibrate`]).
+//! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`gtm_studies::stability`]).
+//! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps
+//!   ([`gtm_studies::sweep`]).
+//! * `cargo xtask convergence`: error against run time ([`gtm_studies::convergence`]).
+//! * `cargo xtask calibrate`: the two-stage calibration to the targets file
+//!   ([`gtm_studies::calibrate`]).
 //! * `cargo xtask report`: every study's Markdown summary gathered into `results/REPORT.md`.
 //!
-//! The studies share the options `--results DIR` (default `results/` in the workspace),
-//! `--jobs N` (cases at the same time, default the number of cores), `--threads-per-case N`
-//! (default 1), `--fail-fast` and `--rerun`; they run on the executor of [`executor`]: results are cached
-//! by their inputs and an interrupted study resumes where it stopped.
-
-mod calibrate;
-mod cases;
-mod convergence;
-mod executor;
-mod output;
-mod report;
-mod stability;
-mod sweep;
+//! The studies are the library `gtm-studies`; this file only parses their arguments and prints
+//! what they return. They share the options `--results DIR` (default `results/` in the
+//! workspace), `--jobs N` (cases at the same time, default the number of cores),
+//! `--threads-per-case N` (default 1), `--fail-fast` and `--rerun`; they run on the executor of
+//! [`gtm_studies::executor`]: results are cached by their inputs and an interrupted study
+//! resumes where it stopped.
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use cases::Size;
-use executor::Study;
+use gtm_studies::cases::SpecimenSize;
+use gtm_studies::executor::Study;
+use gtm_studies::{
+    calibrate, convergence, output, report, stability, sweep, workspace_relative, workspace_root,
+};
 
 #[derive(Parser)]
 #[command(name = "cargo xtask", about = "gtm project workflows")]
@@ -58,8 +56,8 @@ enum Job {
         #[arg(long)]
         only: Option<String>,
         /// Specimen size.
-        #[arg(long, value_enum, default_value_t = Size::Tiny)]
-        size: Size,
+        #[arg(long, value_enum, default_value_t = SpecimenSize::Tiny)]
+        size: SpecimenSize,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -72,8 +70,8 @@ enum Job {
         #[arg(long, default_value_t = 3)]
         seeds: u64,
         /// Specimen size (small: 10 x 20 mm cylinder, about 2,200 particles).
-        #[arg(long, value_enum, default_value_t = Size::Small)]
-        size: Size,
+        #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
+        size: SpecimenSize,
         /// Confining stresses of the `confining` sweep, MPa (the uniaxial test is added).
         #[arg(long, value_delimiter = ',', default_values_t = vec![5.0, 10.0, 20.0, 40.0])]
         confining_mpa: Vec<f64>,
@@ -92,8 +90,8 @@ enum Job {
     /// Error against run time of the uniaxial and tension tests, and the recommended setting.
     Convergence {
         /// Specimen size.
-        #[arg(long, value_enum, default_value_t = Size::Small)]
-        size: Size,
+        #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
+        size: SpecimenSize,
         /// Run the stability matrix instead (`cargo xtask stability`, tiny specimens; `--size` is
         /// not used).
         #[arg(long)]
@@ -105,7 +103,7 @@ enum Job {
     /// single-mineral model, stage 2 (attenuation coefficients) on the textured specimen.
     Calibrate {
         #[command(flatten)]
-        calibrate: calibrate::CalibrateOptions,
+        calibrate: CalibrateArgs,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -115,6 +113,51 @@ enum Job {
         #[arg(long, default_value_os_t = workspace_root().join("results"))]
         results: PathBuf,
     },
+}
+
+/// The arguments of `cargo xtask calibrate` ([`calibrate::CalibrateOptions`]).
+#[derive(clap::Args, Debug, Clone)]
+struct CalibrateArgs {
+    /// Targets file (RON).
+    #[arg(long = "targets", default_value_os_t = workspace_root().join("data/targets/lac_du_bonnet.ron"))]
+    targets_path: PathBuf,
+    /// Specimen size of the calibration models (small: the paper's 10 x 20 mm model).
+    #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
+    size: SpecimenSize,
+    /// Seed of the (first) specimen.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Specimens per evaluation (seeds `seed`, `seed + 1`, …): each result is the mean over
+    /// them, so that the calibration fits the rock rather than one packing.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    seeds: u64,
+    /// Evaluations (3 tests each) per mineral and for the rock, at most.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..))]
+    max_evaluations: u64,
+    /// Skip stage 1 (keep the rock file's mineral parameters).
+    #[arg(long, conflicts_with = "stage1_only")]
+    skip_stage1: bool,
+    /// Run stage 1 only.
+    #[arg(long)]
+    stage1_only: bool,
+    /// Also write the calibrated rock file here.
+    #[arg(long)]
+    write_rock: Option<PathBuf>,
+}
+
+impl From<CalibrateArgs> for calibrate::CalibrateOptions {
+    fn from(a: CalibrateArgs) -> Self {
+        calibrate::CalibrateOptions {
+            targets_path: a.targets_path,
+            size: a.size,
+            seed: a.seed,
+            seeds: a.seeds,
+            max_evaluations: a.max_evaluations,
+            skip_stage1: a.skip_stage1,
+            stage1_only: a.stage1_only,
+            write_rock: a.write_rock,
+        }
+    }
 }
 
 /// Options shared by the studies.
@@ -151,21 +194,6 @@ impl RunOptions {
     }
 }
 
-/// `p` relative to the workspace root when it lies inside it, else as given.
-pub(crate) fn workspace_relative(p: &Path) -> String {
-    let root = workspace_root();
-    p.strip_prefix(&root)
-        .map(|r| r.display().to_string())
-        .unwrap_or_else(|_| p.display().to_string())
-}
-
-pub(crate) fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives in the workspace")
-        .to_path_buf()
-}
-
 fn cargo(root: &Path, args: &[&str]) -> Result<()> {
     eprintln!("$ cargo {}", args.join(" "));
     let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
@@ -183,7 +211,7 @@ fn cargo(root: &Path, args: &[&str]) -> Result<()> {
 const BENCHES: &[(&str, &str)] = &[
     ("gtm-geom", "neighbour"),
     ("gtm-sim", "step"),
-    ("gtm-io", "lab_step"),
+    ("gtm-jobs", "lab_step"),
 ];
 
 fn main() -> Result<()> {
@@ -227,7 +255,7 @@ fn main() -> Result<()> {
             stability: true,
             run,
             ..
-        } => run_stability(&run, Size::Tiny, None),
+        } => run_stability(&run, SpecimenSize::Tiny, None),
         Job::Convergence { size, run, .. } => {
             let study = run.study(&convergence::study_name(size), convergence::VERSION);
             let rows = convergence::run(&study, size)?;
@@ -243,6 +271,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Job::Calibrate { calibrate: o, run } => {
+            let o = calibrate::CalibrateOptions::from(o);
             let study = run.study(&format!("calibrate-{}", o.size.name()), calibrate::VERSION);
             let (_, evals) = calibrate::run(&study, &o, &root)?;
             let last: Vec<&calibrate::Evaluation> = {
@@ -315,7 +344,7 @@ fn main() -> Result<()> {
     }
 }
 
-fn run_stability(run: &RunOptions, size: Size, only: Option<&str>) -> Result<()> {
+fn run_stability(run: &RunOptions, size: SpecimenSize, only: Option<&str>) -> Result<()> {
     let study = run.study("stability", stability::VERSION);
     let rows = stability::run(&study, size, only)?;
     stability::print(&rows);
@@ -380,76 +409,4 @@ fn collect(dir: &Path, rows: &mut Vec<Row>) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Helpers shared by the unit tests.
-#[cfg(test)]
-pub(crate) mod test_util {
-    use gtm_contact::BondStrength;
-    use gtm_core::material::Material;
-    use gtm_core::particles::ParticleStore;
-    use gtm_core::Vec3;
-    use gtm_sim::samples::relaxed_box_packing;
-    use gtm_sim::{SimSettings, Simulation};
-    use std::path::PathBuf;
-    use std::sync::atomic::{AtomicU64, Ordering};
-
-    /// A fresh directory under the system temp dir, removed on drop.
-    pub struct TempDir(pub PathBuf);
-
-    impl TempDir {
-        /// `xtask-<tag>-<pid>-<n>` under the temp dir, empty.
-        pub fn new(tag: &str) -> Self {
-            static N: AtomicU64 = AtomicU64::new(0);
-            let p = std::env::temp_dir().join(format!(
-                "xtask-{tag}-{}-{}",
-                std::process::id(),
-                N.fetch_add(1, Ordering::Relaxed)
-            ));
-            let _ = std::fs::remove_dir_all(&p);
-            std::fs::create_dir_all(&p).unwrap();
-            TempDir(p)
-        }
-    }
-
-    impl Drop for TempDir {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
-    /// A small flat-jointed box of about 200 spheres (no texture), for settings tests.
-    pub fn bonded_block() -> Simulation {
-        let mm = 1e-3;
-        let (pos, rad) = relaxed_box_packing(
-            200,
-            Vec3::new(3.0, 3.0, 6.0) * mm,
-            0.3 * mm,
-            0.5 * mm,
-            3,
-            20,
-        );
-        let mut p = ParticleStore::new();
-        for (x, r) in pos.iter().zip(&rad) {
-            p.push(*x, *r, 2650.0, 0).unwrap();
-        }
-        let mat = Material {
-            name: "rock".into(),
-            density_kg_m3: 2650.0,
-            effective_modulus_pa: 20e9,
-            stiffness_ratio: 1.5,
-            friction: 0.5,
-            normal_damping_ratio: 0.0,
-            shear_damping_ratio: 0.0,
-        };
-        let settings = SimSettings {
-            local_damping: 0.7,
-            ..Default::default()
-        };
-        let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
-        let strength = BondStrength::new(10e6, 30e6, 30f64.to_radians()).unwrap();
-        sim.install_uniform_flat_joints(0.05 * 0.3 * mm, 20e9, 1.5, 0.5, strength)
-            .unwrap();
-        sim
-    }
 }

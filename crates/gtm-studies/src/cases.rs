@@ -3,25 +3,26 @@
 //!
 //! All the code that drives `gtm_lab` for the studies lives here, so that it can be switched to
 //! other job functions in one place. It uses
-//! * [`gtm_io::lab::specimen_cached`]: the specimen cache (`<results>/cache/specimens/`, keyed
+//! * [`gtm_jobs::lab::specimen_cached`]: the specimen cache (`<results>/cache/specimens/`, keyed
 //!   by [`gtm_texture::cache_key`]), shared by every study, so cases that differ only in the
 //!   protocol (the convergence study, the confining stresses of one seed) generate it once;
-//! * the protocols [`gtm_lab::run_uniaxial`], [`gtm_lab::run_direct_tension`],
-//!   [`gtm_lab::run_triaxial`], called directly rather than through
-//!   [`gtm_io::lab::run_test_in_dir`]: a study keeps the numbers, the curve and the state checks of
+//! * the one test driver of `gtm_lab` ([`gtm_lab::run_test`] over [`RunningTest`], the protocol
+//!   state every lab job drives), called directly rather than through
+//!   [`gtm_jobs::lab::run_test_in_dir`]: a study keeps the numbers, the curve and the state checks of
 //!   a test (energy balance, finiteness, displacements), not its full run directory;
-//! * [`TestReport`] (`gtm_lab::report`) for the analysis, so a test in a study reports exactly
-//!   what `gtm ucs`/`gtm tension`/`gtm triaxial` write into `summary.json`.
+//! * [`LabResult::report`] for the analysis, so a test in a study reports exactly what
+//!   `gtm ucs`/`gtm tension`/`gtm triaxial` write into `summary.json`.
 
 use anyhow::{Context, Result};
 use gtm_core::GtmError;
-use gtm_io::lab::{class_names, specimen_cached, CacheOutcome, Protocol};
+use gtm_jobs::lab::{class_names, specimen_cached, CacheOutcome, Protocol};
+pub use gtm_jobs::size::SpecimenSize;
 use gtm_lab::{
-    run_direct_tension, run_triaxial, run_uniaxial, ReportContext, ReportOptions, TensionSettings,
-    TestReport, TriaxialSettings, UniaxialSettings,
+    LabResult, ReportContext, ReportOptions, RunningTest, StressArea, StressStrain,
+    TensionSettings, TestKind, TestReport, TriaxialSettings, UniaxialSettings,
 };
 use gtm_sim::{EnergyLedger, Simulation};
-use gtm_texture::{Rock, Specimen, SpecimenSpec, Vessel};
+use gtm_texture::{Rock, Specimen, SpecimenSpec};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -37,65 +38,6 @@ pub fn lac_du_bonnet() -> Rock {
     .expect("the shipped rock file is valid")
 }
 
-/// Specimen size presets of the studies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-pub enum Size {
-    /// 6 × 12 mm cylinder, `R_min` 0.3 mm (about 800 particles; seconds per test): smoke runs
-    /// and the stability matrix.
-    Tiny,
-    /// 10 × 20 mm cylinder with the rock file's `R_min` (0.35 mm: about 2,200 particles, the
-    /// paper's small model).
-    Small,
-    /// 25 × 50 mm cylinder with the rock file's `R_min` (about 35,000 particles, the paper's
-    /// specimen; hours).
-    Paper,
-}
-
-impl Size {
-    /// Diameter and height \[m\].
-    pub fn dimensions_m(self) -> (f64, f64) {
-        match self {
-            Size::Tiny => (6.0 * MM, 12.0 * MM),
-            Size::Small => (10.0 * MM, 20.0 * MM),
-            Size::Paper => (25.0 * MM, 50.0 * MM),
-        }
-    }
-
-    /// The cylinder vessel.
-    pub fn vessel(self) -> Vessel {
-        let (d, h) = self.dimensions_m();
-        Vessel::Cylinder {
-            diameter_m: d,
-            height_m: h,
-        }
-    }
-
-    /// `R_min` to use instead of the rock file's, if any \[m\].
-    pub fn radius_min_m(self) -> Option<f64> {
-        match self {
-            Size::Tiny => Some(0.3 * MM),
-            Size::Small | Size::Paper => None,
-        }
-    }
-
-    /// Name used in outputs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Size::Tiny => "tiny",
-            Size::Small => "small",
-            Size::Paper => "paper",
-        }
-    }
-
-    /// The rock with this size's `R_min` override.
-    pub fn rock(self, mut rock: Rock) -> Rock {
-        if let Some(r) = self.radius_min_m() {
-            rock.packing.radius_min = r;
-        }
-        rock
-    }
-}
-
 /// What specimen to test: the rock (SI, every override applied) and the spec.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SpecimenInputs {
@@ -108,7 +50,7 @@ pub struct SpecimenInputs {
 impl SpecimenInputs {
     /// A specimen of `size` from `rock` with aspect ratio `ar`, dip angle `dip_deg` (dip
     /// direction 0) and `seed`.
-    pub fn new(rock: &Rock, size: Size, ar: f64, dip_deg: f64, seed: u64) -> Self {
+    pub fn new(rock: &Rock, size: SpecimenSize, ar: f64, dip_deg: f64, seed: u64) -> Self {
         SpecimenInputs {
             rock: size.rock(rock.clone()),
             spec: SpecimenSpec {
@@ -170,7 +112,7 @@ pub struct Protocols {
 impl Protocols {
     /// Platens 0.05 m/s each, grips 0.01 m/s each, 1000-step ramps, a sample every 50 steps,
     /// grips `min(2.5 mm, H/5)` thick.
-    pub fn study(size: Size) -> Self {
+    pub fn study(size: SpecimenSize) -> Self {
         let (_, h) = size.dimensions_m();
         Protocols {
             uniaxial: UniaxialSettings {
@@ -306,6 +248,18 @@ pub struct Curve {
     /// Axial (or tensile) stress \[MPa\].
     #[serde(with = "crate::output::vec_nan_as_null")]
     pub stress_mpa: Vec<f64>,
+}
+
+impl Curve {
+    /// The thinned curve of a test's stress-strain curve, stresses in MPa.
+    fn of(c: &StressStrain) -> Self {
+        Curve {
+            axial_strain: thin(&c.axial_strain),
+            lateral_strain: thin(&c.lateral_strain),
+            volumetric_strain: thin(&c.volumetric_strain),
+            stress_mpa: thin(&c.stress_pa).iter().map(|s| s / 1e6).collect(),
+        }
+    }
 }
 
 /// Most points kept of a curve.
@@ -494,52 +448,30 @@ pub fn run_test(sim: &mut Simulation, class_names: &[String], protocol: &Protoco
     let test = protocol.name().to_string();
     let clock = Instant::now();
     let initial = sim.particles.pos.clone();
-    let height = gtm_lab::extent::CylinderExtent::of(&sim.particles).height();
+    let height = gtm_lab::platens::CylinderExtent::of(&sim.particles).height();
     let step0 = sim.step;
     let t0 = sim.time;
     let cracks0 = sim.cracks.len();
     let contacts = sim.parallel_bonds().len() + sim.flat_joints().len();
     let options = ReportOptions::default();
     let result = (|| -> std::result::Result<(TestReport, Curve), GtmError> {
-        let ctx = || Ctx {
+        if protocol.kind() == TestKind::Brazilian {
+            return Err(GtmError::invalid(
+                "test",
+                "brazilian",
+                "the studies run uniaxial, triaxial and direct tension tests",
+            ));
+        }
+        let r = gtm_lab::run_test::<RunningTest>(sim, protocol, StressArea::Auto, |_, _| {})?;
+        let ctx = Ctx {
             cracks0,
             contacts,
             t0,
             run_time_s: clock.elapsed().as_secs_f64(),
         };
-        match protocol {
-            Protocol::Uniaxial(s) => {
-                let r = run_uniaxial(sim, s, |_, _| {})?;
-                let c = ctx().of(sim, class_names);
-                Ok((
-                    TestReport::from_uniaxial(&r, &c, &options),
-                    compression_curve(&r.curve),
-                ))
-            }
-            Protocol::Triaxial(s) => {
-                let r = run_triaxial(sim, s, |_, _| {})?;
-                let c = ctx().of(sim, class_names);
-                Ok((
-                    TestReport::from_triaxial(&r, &c, &options),
-                    compression_curve(&r.curve),
-                ))
-            }
-            Protocol::DirectTension(s) => {
-                let r = run_direct_tension(sim, s, |_, _| {})?;
-                let c = ctx().of(sim, class_names);
-                let curve = Curve {
-                    axial_strain: thin(&r.strain),
-                    stress_mpa: thin(&r.stress_pa).iter().map(|s| s / 1e6).collect(),
-                    ..Default::default()
-                };
-                Ok((TestReport::from_tension(&r, &c), curve))
-            }
-            Protocol::Brazilian(_) => Err(GtmError::invalid(
-                "test",
-                "brazilian",
-                "the studies run uniaxial, triaxial and direct tension tests",
-            )),
-        }
+        // Every test left has a stress-strain curve (the Brazilian test is refused above).
+        let curve = r.stress_strain().map(|c| Curve::of(&c)).unwrap_or_default();
+        Ok((r.report(&ctx.of(sim, class_names), &options), curve))
     })();
     let health = Health::of(sim, &initial, height, sim.step - step0);
     let run_time_s = clock.elapsed().as_secs_f64();
@@ -577,15 +509,6 @@ impl Ctx {
             simulated_time_s: sim.time - self.t0,
             dt_s: sim.dt,
         }
-    }
-}
-
-fn compression_curve(c: &gtm_lab::TestCurve) -> Curve {
-    Curve {
-        axial_strain: thin(c.axial_strain()),
-        lateral_strain: thin(c.lateral_strain()),
-        volumetric_strain: thin(&c.volumetric_strain()),
-        stress_mpa: thin(c.axial_stress_pa()).iter().map(|s| s / 1e6).collect(),
     }
 }
 
@@ -631,7 +554,7 @@ mod tests {
     #[test]
     fn sizes_and_protocols_are_valid() {
         let rock = lac_du_bonnet();
-        for s in [Size::Tiny, Size::Small, Size::Paper] {
+        for s in [SpecimenSize::Tiny, SpecimenSize::Small, SpecimenSize::Paper] {
             let i = SpecimenInputs::new(&rock, s, 2.0, 30.0, 1);
             i.rock.validate().unwrap();
             i.spec.vessel.validate().unwrap();
@@ -639,9 +562,12 @@ mod tests {
             p.uniaxial.validate().unwrap();
             assert!(2.0 * p.tension.grip_thickness_m < s.dimensions_m().1);
         }
-        assert_eq!(Size::Tiny.rock(rock.clone()).packing.radius_min, 0.3e-3);
         assert_eq!(
-            Size::Small.rock(rock.clone()).packing.radius_min,
+            SpecimenSize::Tiny.rock(rock.clone()).packing.radius_min,
+            0.3e-3
+        );
+        assert_eq!(
+            SpecimenSize::Small.rock(rock.clone()).packing.radius_min,
             rock.packing.radius_min
         );
     }
@@ -672,13 +598,13 @@ mod tests {
     #[test]
     fn a_lab_case_runs_both_tests() {
         let rock = lac_du_bonnet();
-        let mut specimen = SpecimenInputs::new(&rock, Size::Tiny, 2.0, 30.0, 3);
+        let mut specimen = SpecimenInputs::new(&rock, SpecimenSize::Tiny, 2.0, 30.0, 3);
         specimen.rock.packing.radius_min = 0.45e-3;
-        specimen.spec.vessel = Vessel::Cylinder {
+        specimen.spec.vessel = gtm_texture::Vessel::Cylinder {
             diameter_m: 6e-3,
             height_m: 8e-3,
         };
-        let p = Protocols::study(Size::Tiny);
+        let p = Protocols::study(SpecimenSize::Tiny);
         let case = LabCase {
             label: "mini".into(),
             algorithm_version: gtm_texture::ALGORITHM_VERSION,

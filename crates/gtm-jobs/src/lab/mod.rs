@@ -60,8 +60,7 @@ pub use particles::{
 pub use checkpoint::{checkpoint_path, Checkpointing};
 
 pub use cache::{
-    cache_file, check_seeds_fit, load_cached, specimen_cached, store_cached, CacheOutcome,
-    CACHE_FORMAT,
+    cache_file, load_cached, specimen_cached, store_cached, CacheOutcome, CACHE_FORMAT,
 };
 pub use files::{CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS};
 
@@ -69,10 +68,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use gtm_core::{GtmError, Real, Result};
+pub use gtm_lab::Protocol;
 use gtm_lab::{
-    BrazilianResult, BrazilianRun, BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport,
-    ReportContext, ReportOptions, StressArea, TensionResult, TensionRun, TensionSettings,
-    TestReport, TriaxialResult, TriaxialRun, TriaxialSettings, UniaxialResult, UniaxialRun,
+    BrazilianSettings, DiscAxis, EnvelopePoint, EnvelopeReport, LabResult, LabTest, ReportContext,
+    ReportOptions, StressArea, TensionSettings, TestKind, TestReport, TriaxialSettings,
     UniaxialSettings,
 };
 use gtm_sim::{SimSettings, Simulation};
@@ -81,43 +80,8 @@ use gtm_texture::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::{write_json_atomic, write_ron_atomic};
 use crate::lock::RunLock;
-
-/// A test protocol with its settings (SI units), as recorded in `run.ron`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Protocol {
-    /// Uniaxial compression.
-    Uniaxial(UniaxialSettings),
-    /// Triaxial compression.
-    Triaxial(TriaxialSettings),
-    /// Direct tension.
-    DirectTension(TensionSettings),
-    /// Brazilian disc.
-    Brazilian(BrazilianSettings),
-}
-
-impl Protocol {
-    /// Name used in outputs: `uniaxial`, `triaxial`, `direct_tension`, `brazilian`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Protocol::Uniaxial(_) => "uniaxial",
-            Protocol::Triaxial(_) => "triaxial",
-            Protocol::DirectTension(_) => "direct_tension",
-            Protocol::Brazilian(_) => "brazilian",
-        }
-    }
-
-    /// The step budget of the loading stage.
-    pub fn max_steps(&self) -> u64 {
-        match self {
-            Protocol::Uniaxial(s) => s.max_steps,
-            Protocol::Triaxial(s) => s.max_steps,
-            Protocol::DirectTension(s) => s.max_steps,
-            Protocol::Brazilian(s) => s.max_steps,
-        }
-    }
-}
+use gtm_io::atomic::{write_json_atomic, write_ron_atomic};
 
 /// Progress of a lab job, for progress bars.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -217,20 +181,20 @@ impl LabJob {
     }
 
     /// The nominal radius of the specimen \[m\], for [`StressArea::Nominal`]: half the
-    /// diameter of the generated cylinder, or of a particle file's `--diameter-mm`.
+    /// diameter of the generated cylinder, or of a particle file's `diameter_m`.
     ///
     /// # Errors
-    /// [`GtmError::InvalidInput`] naming `--stress-area` for a particle file without a nominal
+    /// [`GtmError::InvalidInput`] naming `stress_area` for a particle file without a nominal
     /// diameter, or a generated box.
     pub fn nominal_radius(&self) -> Result<Real> {
         if let Some(pf) = &self.particles {
             return pf.diameter_m.map(|d| 0.5 * d).ok_or_else(|| {
                 GtmError::invalid(
-                    "--stress-area",
+                    "stress_area",
                     "nominal",
                     format!(
                         "the nominal size of the particles of {} is not known; give it with \
-                         --diameter-mm (or choose auto, or an area in mm^2)",
+                         `particles.diameter_m` (or choose auto, or an area in mm^2)",
                         pf.path.display()
                     ),
                 )
@@ -239,7 +203,7 @@ impl LabJob {
         match self.spec.vessel {
             Vessel::Cylinder { diameter_m, .. } => Ok(0.5 * diameter_m),
             Vessel::Box { .. } => Err(GtmError::invalid(
-                "--stress-area",
+                "stress_area",
                 "nominal",
                 "a box specimen has no nominal radius; give the area in mm^2",
             )),
@@ -252,18 +216,20 @@ impl LabJob {
         let Some(pf) = &self.particles else {
             return Ok(());
         };
-        let (field, advice) = match protocol {
-            Protocol::Triaxial(_) => (
-                "--particles",
+        let (field, advice) = if protocol.kind() == TestKind::Triaxial {
+            (
+                "particles.path",
                 "the triaxial test takes sigma1 over the section of the confining cylinder about \
                  z, which needs a cylinder of particles",
-            ),
-            _ if !self.stress_area.is_auto() => return Ok(()),
-            _ => (
-                "--stress-area",
-                "give the area (--stress-area <mm2>), or --stress-area nominal with \
-                 --diameter-mm",
-            ),
+            )
+        } else if !self.stress_area.is_auto() {
+            return Ok(());
+        } else {
+            (
+                "stress_area",
+                "give the area (`stress_area` <mm2>), or `stress_area` nominal with \
+                 `particles.diameter_m`",
+            )
         };
         check_round(&specimen.sim.particles, &pf.path, field, advice)
     }
@@ -376,35 +342,6 @@ pub struct TestRun {
     pub specimen: CacheOutcome,
 }
 
-/// The result of a protocol, any test.
-#[derive(Debug, Clone)]
-pub(crate) enum Outcome {
-    Uniaxial(UniaxialResult),
-    Triaxial(TriaxialResult),
-    Tension(TensionResult),
-    Brazilian(BrazilianResult),
-}
-
-impl Outcome {
-    fn sample_step(&self) -> &[u64] {
-        match self {
-            Outcome::Uniaxial(r) => &r.sample_step,
-            Outcome::Triaxial(r) => &r.sample_step,
-            Outcome::Tension(r) => &r.sample_step,
-            Outcome::Brazilian(r) => &r.sample_step,
-        }
-    }
-
-    fn time_s(&self) -> &[Real] {
-        match self {
-            Outcome::Uniaxial(r) => &r.time_s,
-            Outcome::Triaxial(r) => &r.time_s,
-            Outcome::Tension(r) => &r.time_s,
-            Outcome::Brazilian(r) => &r.time_s,
-        }
-    }
-}
-
 /// Contact-class names indexed by tag.
 pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
     let n = classes
@@ -429,9 +366,9 @@ pub fn class_names(classes: &[ContactClass]) -> Vec<String> {
 ///
 /// # Errors
 /// Those of the protocol (invalid settings name the field), [`GtmError::InvalidInput`] naming
-/// `--out` when `dir` exists and is not a run directory, [`GtmError::Io`] naming the path when a
+/// `out_dir` when `dir` exists and is not a run directory, [`GtmError::Io`] naming the path when a
 /// file cannot be written, and those of [`Checkpointing::resume`] (a checkpoint written for
-/// other inputs names `--resume`).
+/// other inputs names `checkpointing.resume`).
 #[allow(clippy::too_many_arguments)]
 pub fn run_test_in_dir(
     sim: &Simulation,
@@ -446,7 +383,7 @@ pub fn run_test_in_dir(
     progress: &mut ProgressFn,
 ) -> Result<TestReport> {
     let _lock = RunLock::acquire(dir)?;
-    crate::fault::point("run-locked", &dir.display().to_string());
+    gtm_io::fault::point("run-locked", &dir.display().to_string());
     let stage = files::Staging::begin(dir)?;
     let mut record = record.clone();
     record.protocol = Some(*protocol);
@@ -455,19 +392,6 @@ pub fn run_test_in_dir(
         st.record_cracks = true;
         st
     });
-    if !record.stress_area.is_auto()
-        && matches!(protocol, Protocol::Triaxial(_) | Protocol::Brazilian(_))
-    {
-        return Err(GtmError::invalid(
-            "--stress-area",
-            format!("{:?}", record.stress_area),
-            format!(
-                "the {} test has its own area (the confining wall's section; the disc's 2F/(pi D \
-                 t)); only the uniaxial and direct tension tests take a stress area",
-                protocol.name()
-            ),
-        ));
-    }
     let ck_path = checkpoint_path(dir);
     let inputs = checkpoint::inputs_of(&record)?;
     let mut sim = sim.clone();
@@ -507,8 +431,9 @@ pub fn run_test_in_dir(
         elapsed_before,
         clock,
     };
+    let scale = protocol.kind().sample_value_scale();
     let mut peak = Real::NEG_INFINITY;
-    let mut on_sample = |step: u64, value: Real, scale: Real| {
+    let mut on_sample = |step: u64, value: Real| {
         let v = value / scale;
         peak = peak.max(v);
         progress(LabProgress::Sample {
@@ -519,53 +444,14 @@ pub fn run_test_in_dir(
     };
     // Steps between two looks at the checkpoint clock.
     const CHUNK: u64 = 1000;
-    let outcome = match protocol {
-        Protocol::Uniaxial(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Uniaxial(r)) => r,
-                _ => UniaxialRun::start_with_area(&mut sim, s, record.stress_area)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Uniaxial(run.clone()))?;
-            }
-            Outcome::Uniaxial(run.finish()?)
-        }
-        Protocol::Triaxial(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Triaxial(r)) => r,
-                _ => TriaxialRun::start(&mut sim, s)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, s, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Triaxial(run.clone()))?;
-            }
-            run.release(&mut sim);
-            Outcome::Triaxial(run.finish(s)?)
-        }
-        Protocol::DirectTension(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Tension(r)) => r,
-                _ => TensionRun::start_with_area(&mut sim, s, record.stress_area)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e6);
-            while !run.advance(&mut sim, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Tension(run.clone()))?;
-            }
-            Outcome::Tension(run.finish()?)
-        }
-        Protocol::Brazilian(s) => {
-            let mut run = match resumed_run {
-                Some(checkpoint::RunState::Brazilian(r)) => r,
-                _ => BrazilianRun::start(&mut sim, s)?,
-            };
-            let mut sample = |k: u64, v: Real| on_sample(k, v, 1e3);
-            while !run.advance(&mut sim, CHUNK, &mut sample)? {
-                saver.maybe_save(&sim, || checkpoint::RunState::Brazilian(run.clone()))?;
-            }
-            Outcome::Brazilian(run.finish()?)
-        }
+    let mut run = match resumed_run {
+        Some(run) => run,
+        None => protocol.start(&mut sim, record.stress_area)?,
     };
+    while !run.advance(&mut sim, CHUNK, &mut on_sample)? {
+        saver.maybe_save(&sim, || run.clone())?;
+    }
+    let outcome = run.finish(&mut sim)?;
     let run_time_s = elapsed_before + clock.elapsed().as_secs_f64();
     progress(LabProgress::Writing { dir });
     let cracks = &sim.cracks[cracks0..];
@@ -578,12 +464,7 @@ pub fn run_test_in_dir(
         simulated_time_s: sim.time - t_start,
         dt_s: sim.dt,
     };
-    let report = match &outcome {
-        Outcome::Uniaxial(r) => TestReport::from_uniaxial(r, &ctx, options),
-        Outcome::Triaxial(r) => TestReport::from_triaxial(r, &ctx, options),
-        Outcome::Tension(r) => TestReport::from_tension(r, &ctx),
-        Outcome::Brazilian(r) => TestReport::from_brazilian(r, &ctx),
-    };
+    let report = outcome.report(&ctx, options);
     let tmp = stage.path();
     write_json_atomic(&tmp.join("summary.json"), &report)?;
     files::write_history(&tmp.join("history.csv"), &outcome, cracks)?;
@@ -682,7 +563,7 @@ pub fn run_brazilian_job(
 ) -> Result<TestRun> {
     if let Some(pf) = &job.particles {
         return Err(GtmError::invalid(
-            "--particles",
+            "particles.path",
             pf.path.display(),
             "the Brazilian test runs on generated discs only (the disc axis and thickness of a \
              particle file are not inferred); test particle files with ucs, triaxial or tension",
@@ -713,18 +594,18 @@ fn fmt_mpa(v: f64) -> String {
     s.to_string()
 }
 
-fn check_confinements(confining_mpa: &[f64]) -> Result<()> {
-    if confining_mpa.is_empty() {
+fn check_confinements(confining_stresses_mpa: &[f64]) -> Result<()> {
+    if confining_stresses_mpa.is_empty() {
         return Err(GtmError::invalid(
-            "--confining-mpa",
+            "confining_stresses_mpa",
             "(none)",
             "give at least one confining stress, e.g. 5,10,20,40",
         ));
     }
-    for &c in confining_mpa {
+    for &c in confining_stresses_mpa {
         if !(c.is_finite() && c >= 0.0) {
             return Err(GtmError::invalid(
-                "--confining-mpa",
+                "confining_stresses_mpa",
                 c,
                 "confining stresses are MPa, finite and >= 0",
             ));
@@ -733,30 +614,37 @@ fn check_confinements(confining_mpa: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Triaxial tests at each confining stress in `confining_mpa` \[MPa\] (the other settings from
+/// Triaxial tests at each confining stress in `confining_stresses_mpa` \[MPa\] (the other settings from
 /// `settings`) on one specimen, each written to `<out_dir>/<triaxial_dir_name>`; their reports
 /// are also collected in `<out_dir>/triaxial_set.json`.
 ///
 /// # Errors
-/// [`GtmError::InvalidInput`] naming `--confining-mpa` for an empty list or a negative value;
+/// [`GtmError::InvalidInput`] naming `confining_stresses_mpa` for an empty list or a negative value;
 /// otherwise as [`run_ucs_job`].
 pub fn run_triaxial_job(
     job: &LabJob,
     settings: &TriaxialSettings,
-    confining_mpa: &[f64],
+    confining_stresses_mpa: &[f64],
     progress: &mut ProgressFn,
 ) -> Result<Vec<TestRun>> {
-    check_confinements(confining_mpa)?;
-    if let Some(&c) = confining_mpa.iter().find(|&&c| c == 0.0) {
+    check_confinements(confining_stresses_mpa)?;
+    if let Some(&c) = confining_stresses_mpa.iter().find(|&&c| c == 0.0) {
         return Err(GtmError::invalid(
-            "--confining-mpa",
+            "confining_stresses_mpa",
             c,
             "a triaxial test needs a confining stress above 0; run the uniaxial test (gtm ucs) for 0",
         ));
     }
     let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
-    let runs = triaxial_set(job, &specimen, &cache, settings, confining_mpa, progress)?;
+    let runs = triaxial_set(
+        job,
+        &specimen,
+        &cache,
+        settings,
+        confining_stresses_mpa,
+        progress,
+    )?;
     let reports: Vec<&TestReport> = runs.iter().map(|r| &r.report).collect();
     write_json_atomic(&job.out_dir.join("triaxial_set.json"), &reports)?;
     Ok(runs)
@@ -767,12 +655,12 @@ fn triaxial_set(
     specimen: &Specimen,
     cache: &CacheOutcome,
     settings: &TriaxialSettings,
-    confining_mpa: &[f64],
+    confining_stresses_mpa: &[f64],
     progress: &mut ProgressFn,
 ) -> Result<Vec<TestRun>> {
     let names = class_names(&specimen.classes);
     let mut runs = Vec::new();
-    for &c in confining_mpa {
+    for &c in confining_stresses_mpa {
         let p = Protocol::Triaxial(TriaxialSettings {
             confining_stress_pa: c * 1e6,
             ..*settings
@@ -811,7 +699,7 @@ pub struct EnvelopeRun {
     pub envelope: EnvelopeReport,
 }
 
-/// `gtm envelope`: a uniaxial test (`<out_dir>/ucs`) and triaxial tests at `confining_mpa`
+/// `gtm envelope`: a uniaxial test (`<out_dir>/ucs`) and triaxial tests at `confining_stresses_mpa`
 /// (`<out_dir>/triaxial_<σ3>mpa`) on one specimen, then Hoek-Brown fits of the peak, crack-damage
 /// and crack-initiation stresses (s = 1, s free with σc = the uniaxial peak) and a linear fit
 /// ([`EnvelopeReport::fit`]), written to `<out_dir>/envelope.json` and `<out_dir>/envelope.png`.
@@ -823,11 +711,15 @@ pub fn run_envelope_job(
     job: &LabJob,
     uniaxial: &UniaxialSettings,
     triaxial: &TriaxialSettings,
-    confining_mpa: &[f64],
+    confining_stresses_mpa: &[f64],
     progress: &mut ProgressFn,
 ) -> Result<EnvelopeRun> {
-    check_confinements(confining_mpa)?;
-    let confined: Vec<f64> = confining_mpa.iter().copied().filter(|&c| c > 0.0).collect();
+    check_confinements(confining_stresses_mpa)?;
+    let confined: Vec<f64> = confining_stresses_mpa
+        .iter()
+        .copied()
+        .filter(|&c| c > 0.0)
+        .collect();
     let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     let names = class_names(&specimen.classes);
