@@ -48,7 +48,7 @@ use crate::executor::{partition, Study, StudyCase};
 use crate::output::{num, write_text, Table};
 use anyhow::{anyhow, bail, Context, Result};
 use gtm_io::lab::{class_names, Protocol};
-use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
+use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_texture::{
     apply_texture, pack, single_mineral_specimen, PackedSpecimen, Rock, SpecimenSpec,
 };
@@ -1117,7 +1117,7 @@ fn write_outputs(
                 .map(|e| (e.iteration as f64, e.errors[k].3.map_or(f64::NAN, f64::abs)))
                 .collect();
             p = p.with(Series::new(
-                evs[0].errors[k].0.clone(),
+                evs[0].errors[k].0.replace("nu", "ν"),
                 pts,
                 colour(k),
                 SeriesStyle::LineAndMarkers,

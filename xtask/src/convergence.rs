@@ -30,7 +30,7 @@ use crate::executor::Study;
 use crate::output::{num, write_csv, write_text, Table};
 use anyhow::{anyhow, Result};
 use gtm_io::lab::Protocol;
-use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
+use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use std::path::Path;
 
 /// Version of this study's code (part of every key).
@@ -358,7 +358,13 @@ fn write_outputs(
                 .filter_map(|r| Some((r.run_time_s?, 100.0 * r.errors[k]?)))
                 .collect();
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            p = p.with(Series::new(*q, pts, colour(k), SeriesStyle::LineAndMarkers));
+            let name = if *q == "nu" { "ν" } else { q };
+            p = p.with(Series::new(
+                name,
+                pts,
+                colour(k),
+                SeriesStyle::LineAndMarkers,
+            ));
         }
         let tmax = fr.iter().filter_map(|r| r.run_time_s).fold(0.0, f64::max);
         p = p.with(Series::new(

@@ -26,8 +26,8 @@ use crate::executor::{partition, Failures, Study, StudyCase};
 use crate::output::{num, slope, write_csv, write_text, Stat, Table};
 use anyhow::{anyhow, Result};
 use gtm_io::lab::Protocol;
-use gtm_io::plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_lab::{Confinement, EnvelopePoint, EnvelopeReport, TriaxialSettings};
+use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_texture::Rock;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -677,7 +677,7 @@ fn write_figures(
     curves: &[(f64, crate::cases::Curve)],
 ) -> Result<Vec<String>> {
     let kind = o.kind;
-    let xl = kind.x_label();
+    let xl = &kind.x_label().replace("sigma3", "σ3");
     let mut written = Vec::new();
     let png = |name: &str, p: &Panels, written: &mut Vec<String>| -> Result<()> {
         p.write_png(&dir.join(name), 560, 400)
@@ -825,13 +825,13 @@ fn write_figures(
         SweepKind::Confining => {
             let env = envelope(rows);
             let mut p = plot_of(
-                "strength envelope: peak, sigma_cd, sigma_ci (mean; dots: seeds)",
-                "sigma3 (MPa)",
-                "sigma1 (MPa)",
+                "strength envelope: peak, σcd, σci (mean; dots: seeds)",
+                "σ3 (MPa)",
+                "σ1 (MPa)",
                 Vec::new(),
             )
             .legend(Legend::TopLeft);
-            for (k, (n, key)) in [("peak", "ucs"), ("sigma_cd", "cd"), ("sigma_ci", "ci")]
+            for (k, (n, key)) in [("peak", "ucs"), ("σcd", "cd"), ("σci", "ci")]
                 .iter()
                 .enumerate()
             {

@@ -38,7 +38,6 @@ pub mod history;
 pub mod lab;
 pub mod lock;
 pub mod particles_csv;
-pub mod plot;
 pub mod runner;
 pub mod scene;
 pub mod vtk;

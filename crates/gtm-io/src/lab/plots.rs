@@ -1,4 +1,4 @@
-//! PNG plots of the lab jobs, drawn with [`crate::plot`].
+//! PNG plots of the lab jobs, drawn with [`gtm_plot`].
 
 use std::path::Path;
 
@@ -10,7 +10,7 @@ use gtm_sim::{CrackRecord, Simulation};
 use gtm_texture::Rock;
 
 use super::Outcome;
-use crate::plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
+use gtm_plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
 
 const W: usize = 1000;
 const H: usize = 700;
@@ -78,7 +78,7 @@ pub(crate) fn test_plots(
             steps,
             cracks,
             rep,
-            &format!("triaxial, sigma3 = {} MPa", rep.confining_stress_mpa),
+            &format!("triaxial, σ3 = {} MPa", rep.confining_stress_mpa),
         ),
         Outcome::Tension(r) => {
             let x: Vec<Real> = r.strain.iter().map(|e| 100.0 * e).collect();
@@ -116,13 +116,13 @@ pub(crate) fn test_plots(
             let s: Vec<Real> = r.force_n.iter().map(|f| k * f / 1e6).collect();
             LinePlot::new(
                 format!(
-                    "Brazilian: tensile strength {:.2} MPa (2F/(pi D t))",
+                    "Brazilian: tensile strength {:.2} MPa (2F/(π D t))",
                     rep.peak_stress_mpa
                 ),
                 "platen displacement (mm)",
                 "platen force (kN)",
             )
-            .y2_label("2F/(pi D t) (MPa)")
+            .y2_label("2F/(π D t) (MPa)")
             .legend(Legend::TopLeft)
             .with(Series::from_xy(
                 "force",
@@ -168,7 +168,7 @@ fn compression_plots(
     let mut p = LinePlot::new(
         format!("{title}: peak {:.1} MPa", rep.peak_stress_mpa),
         "strain (%, contraction positive)",
-        "axial stress sigma1 (MPa)",
+        "axial stress σ1 (MPa)",
     )
     .legend(Legend::BottomLeft)
     .with(Series::from_xy(
@@ -197,7 +197,7 @@ fn compression_plots(
         rep.crack_initiation_method.as_deref(),
     ) {
         p = p.with(hline(
-            format!("sigma_ci {ci:.1} MPa ({})", m.replace('_', " ")),
+            format!("σci {ci:.1} MPa ({})", m.replace('_', " ")),
             ci,
             x0,
             x1,
@@ -205,7 +205,7 @@ fn compression_plots(
         ));
     }
     if let Some(cd) = rep.crack_damage_stress_mpa {
-        p = p.with(hline(format!("sigma_cd {cd:.1} MPa"), cd, x0, x1, 4));
+        p = p.with(hline(format!("σcd {cd:.1} MPa"), cd, x0, x1, 4));
     }
     p.write_png(&dir.join("stress_strain.png"), W, H)?;
     crack_plot(
@@ -222,13 +222,10 @@ fn compression_plots(
 
 fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
     let title = match &f.hoek_brown_s_fixed {
-        Some(h) => format!(
-            "{name}: sigma_c {:.1} MPa, m {:.2} (s = 1)",
-            h.sigma_c_mpa, h.m
-        ),
+        Some(h) => format!("{name}: σc {:.1} MPa, m {:.2} (s = 1)", h.sigma_c_mpa, h.m),
         None => name.to_string(),
     };
-    let mut p = LinePlot::new(title, "sigma3 (MPa)", "sigma1 (MPa)").legend(Legend::TopLeft);
+    let mut p = LinePlot::new(title, "σ3 (MPa)", "σ1 (MPa)").legend(Legend::TopLeft);
     p = p.with(Series::new(
         "tests",
         f.points_mpa.clone(),
@@ -243,7 +240,7 @@ fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
     };
     if let Some(h) = &f.hoek_brown_s_fixed {
         p = p.with(Series::new(
-            format!("HB s=1, R2 {:.3}", h.r_squared),
+            format!("HB s=1, R² {:.3}", h.r_squared),
             curve(h),
             colour(0),
             SeriesStyle::Line,
@@ -260,7 +257,7 @@ fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
     if let Some(l) = &f.linear {
         p = p.with(Series::new(
             format!(
-                "{:.1} + {:.2} s3, R2 {:.3}",
+                "{:.1} + {:.2} σ3, R² {:.3}",
                 l.intercept_mpa, l.slope, l.r_squared
             ),
             vec![
@@ -321,19 +318,19 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
     let scale = 700.0 / size.z.max(size.y).max(1e-12); // px per metre
     let pw = size.x * scale;
     let title = "mid-plane sections coloured by mineral";
-    let width = (3.0 * margin + 2.0 * pw).max((Canvas::text_width(title, 2) + 80) as f64) as usize;
+    let width = (3.0 * margin + 2.0 * pw).max((Canvas::text_width(title, 2)? + 80) as f64) as usize;
     let height = (title_h + margin + scale * size.z.max(size.y) + legend_h) as usize;
     let mut cv = Canvas::new(width, height, WHITE);
-    cv.text(margin as i64, 8, title, BLACK, 2);
+    cv.text(margin as i64, 8, title, BLACK, 2)?;
     let top = title_h;
-    cv.text(margin as i64, 30, "y = centre: x across, z up", BLACK, 1);
+    cv.text(margin as i64, 30, "y = centre: x across, z up", BLACK, 1)?;
     cv.text(
         (2.0 * margin + pw) as i64,
         30,
         "z = centre: x across, y up",
         BLACK,
         1,
-    );
+    )?;
     // vertical section, plane y = c.y
     let ox = margin;
     for i in 0..n {
@@ -345,7 +342,7 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
                 top + (hi.z - p.pos[i].z) * scale,
                 r * scale,
                 colour(p.mineral[i] as usize),
-            );
+            )?;
         }
     }
     // horizontal section, plane z = c.z
@@ -359,12 +356,12 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
                 top + (hi.y - p.pos[i].y) * scale,
                 r * scale,
                 colour(p.mineral[i] as usize),
-            );
+            )?;
         }
     }
     let mut y = (top + scale * size.z.max(size.y) + 20.0) as i64;
     for (m, min) in rock.minerals.iter().enumerate() {
-        cv.fill_rect(margin as i64, y, 16, 16, colour(m));
+        cv.fill_rect(margin as i64, y, 16, 16, colour(m))?;
         cv.text(
             margin as i64 + 24,
             y + 1,
@@ -376,7 +373,7 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
             ),
             BLACK,
             2,
-        );
+        )?;
         y += 24;
     }
     cv.write_png(path)
