@@ -29,7 +29,7 @@ use std::sync::OnceLock;
 use gtm_core::{GtmError, Result};
 use plotters::style::FontStyle;
 
-pub use canvas::Canvas;
+pub use canvas::{Canvas, MAX_SIDE};
 pub use chart::{Legend, LinePlot, Panels, Scale, Series, SeriesStyle, YAxis};
 pub use ticks::{log_ticks, log_ticks_within, nice_step, nice_ticks, ticks_within, Ticks};
 
