@@ -166,7 +166,8 @@ pub struct LinePlot {
 /// Where [`LinePlot::draw`] put the plot area, in pixels of the area drawn on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Frame {
-    /// Plot area `[x, y, w, h]`: the frame lines are at `x`, `x + w - 1`, `y`, `y + h - 1`.
+    /// Plot area `[x, y, w, h]`: the frame lines are just outside, at `x - 1`, `x + w`, `y - 1`
+    /// and `y + h`.
     area: [i64; 4],
 }
 
@@ -625,14 +626,15 @@ impl LinePlot {
 
         let (xr, yr) = chart.plotting_area().get_pixel_range();
         let (bx, by) = area.get_base_pixel();
+        // The frame encloses the plotting area, on the lines where plotters draws its axes.
         let frame = [
-            (xr.start - bx, yr.start - by),
-            (xr.end - 1 - bx, yr.end - 1 - by),
+            (xr.start - 1 - bx, yr.start - 1 - by),
+            (xr.end - bx, yr.end - by),
         ];
         area.draw(&Rectangle::new(frame, rgb(BLACK).stroke_width(1)))
             .map_err(fail)?;
         // Axis labels: centred on the plot area, outside the tick labels.
-        let (ax, ay) = (i64::from(frame[0].0), i64::from(frame[0].1));
+        let (ax, ay) = (i64::from(xr.start - bx), i64::from(yr.start - by));
         let (aw, ah) = (i64::from(xr.end - xr.start), i64::from(yr.end - yr.start));
         let (xw, _) = text_box(&self.x_label, font)?;
         let x_at = (ax + (aw - xw) / 2, ay + ah + tick + gap + th + gap);
@@ -671,12 +673,7 @@ impl LinePlot {
                 .map_err(fail)?;
         }
         Ok(Frame {
-            area: [
-                i64::from(frame[0].0),
-                i64::from(frame[0].1),
-                i64::from(xr.end - xr.start),
-                i64::from(yr.end - yr.start),
-            ],
+            area: [ax, ay, aw, ah],
         })
     }
 }

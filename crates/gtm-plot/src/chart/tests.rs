@@ -74,9 +74,13 @@ fn rendered_plot_shows_series_in_area_text_and_legend() {
         px > 20 && py > 10 && px + pw < 640 && py + ph < 470,
         "{f:?}"
     );
-    assert_eq!(c.get(px as usize, py as usize), Some(BLACK), "frame corner");
     assert_eq!(
-        c.get((px + pw - 1) as usize, (py + ph - 1) as usize),
+        c.get(px as usize - 1, py as usize - 1),
+        Some(BLACK),
+        "frame corner"
+    );
+    assert_eq!(
+        c.get((px + pw) as usize, (py + ph) as usize),
         Some(BLACK),
         "frame corner"
     );
@@ -241,7 +245,7 @@ fn degenerate_empty_and_extreme_plots_do_not_panic() {
             let (c, f) = drawn(&plot, 500, 400);
             let [px, py, pw, ph] = f.area;
             assert_eq!(
-                c.get(px as usize, (py + ph - 1) as usize),
+                c.get(px as usize - 1, (py + ph) as usize),
                 Some(BLACK),
                 "case {i}"
             );
