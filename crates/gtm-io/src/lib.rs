@@ -30,7 +30,6 @@ pub mod fault;
 pub mod fuzz;
 pub mod history;
 pub mod particles_csv;
-pub mod plot;
 pub mod scene;
 pub mod vtk;
 

@@ -192,7 +192,7 @@ pub(crate) fn compression_figures(c: &TestCurve, title: &str, rep: &TestReport) 
         rep.crack_initiation_method.as_deref(),
     ) {
         lines.push(Line::level(
-            format!("sigma_ci {ci:.1} MPa ({})", m.replace('_', " ")),
+            format!("σci {ci:.1} MPa ({})", m.replace('_', " ")),
             ci,
             x0,
             x1,
@@ -200,13 +200,13 @@ pub(crate) fn compression_figures(c: &TestCurve, title: &str, rep: &TestReport) 
         ));
     }
     if let Some(cd) = rep.crack_damage_stress_mpa {
-        lines.push(Line::level(format!("sigma_cd {cd:.1} MPa"), cd, x0, x1, 4));
+        lines.push(Line::level(format!("σcd {cd:.1} MPa"), cd, x0, x1, 4));
     }
     TestFigures {
         stress_strain: Chart {
             title: format!("{title}: peak {:.1} MPa", rep.peak_stress_mpa),
             x_label: "strain (%, contraction positive)".into(),
-            y_label: "axial stress sigma1 (MPa)".into(),
+            y_label: "axial stress σ1 (MPa)".into(),
             y2_label: None,
             legend: LegendPlace::BottomLeft,
             lines,

@@ -602,7 +602,7 @@ impl LabResult for TriaxialResult {
     }
 
     fn figures(&self, report: &TestReport) -> TestFigures {
-        let title = format!("triaxial, sigma3 = {} MPa", report.confining_stress_mpa);
+        let title = format!("triaxial, σ3 = {} MPa", report.confining_stress_mpa);
         compression_figures(&self.curve, &title, report)
     }
 

@@ -1,4 +1,4 @@
-//! PNG plots of the lab jobs, drawn with [`gtm_io::plot`].
+//! PNG plots of the lab jobs, drawn with [`gtm_plot`].
 
 use std::path::Path;
 
@@ -10,7 +10,7 @@ use gtm_lab::{
 use gtm_sim::{CrackRecord, Simulation};
 use gtm_texture::Rock;
 
-use gtm_io::plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
+use gtm_plot::{colour, Canvas, Legend, LinePlot, Panels, Series, SeriesStyle, BLACK, WHITE};
 
 const W: usize = 1000;
 const H: usize = 700;
@@ -112,13 +112,10 @@ pub(crate) fn test_plots(
 
 fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
     let title = match &f.hoek_brown_s_fixed {
-        Some(h) => format!(
-            "{name}: sigma_c {:.1} MPa, m {:.2} (s = 1)",
-            h.sigma_c_mpa, h.m
-        ),
+        Some(h) => format!("{name}: σc {:.1} MPa, m {:.2} (s = 1)", h.sigma_c_mpa, h.m),
         None => name.to_string(),
     };
-    let mut p = LinePlot::new(title, "sigma3 (MPa)", "sigma1 (MPa)").legend(Legend::TopLeft);
+    let mut p = LinePlot::new(title, "σ3 (MPa)", "σ1 (MPa)").legend(Legend::TopLeft);
     p = p.with(Series::new(
         "tests",
         f.points_mpa.clone(),
@@ -133,7 +130,7 @@ fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
     };
     if let Some(h) = &f.hoek_brown_s_fixed {
         p = p.with(Series::new(
-            format!("HB s=1, R2 {:.3}", h.r_squared),
+            format!("HB s=1, R² {:.3}", h.r_squared),
             curve(h),
             colour(0),
             SeriesStyle::Line,
@@ -150,7 +147,7 @@ fn envelope_panel(name: &str, f: &EnvelopeFits, s3_max: Real) -> LinePlot {
     if let Some(l) = &f.linear {
         p = p.with(Series::new(
             format!(
-                "{:.1} + {:.2} s3, R2 {:.3}",
+                "{:.1} + {:.2} σ3, R² {:.3}",
                 l.intercept_mpa, l.slope, l.r_squared
             ),
             vec![
@@ -211,19 +208,19 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
     let scale = 700.0 / size.z.max(size.y).max(1e-12); // px per metre
     let pw = size.x * scale;
     let title = "mid-plane sections coloured by mineral";
-    let width = (3.0 * margin + 2.0 * pw).max((Canvas::text_width(title, 2) + 80) as f64) as usize;
+    let width = (3.0 * margin + 2.0 * pw).max((Canvas::text_width(title, 2)? + 80) as f64) as usize;
     let height = (title_h + margin + scale * size.z.max(size.y) + legend_h) as usize;
     let mut cv = Canvas::new(width, height, WHITE);
-    cv.text(margin as i64, 8, title, BLACK, 2);
+    cv.text(margin as i64, 8, title, BLACK, 2)?;
     let top = title_h;
-    cv.text(margin as i64, 30, "y = centre: x across, z up", BLACK, 1);
+    cv.text(margin as i64, 30, "y = centre: x across, z up", BLACK, 1)?;
     cv.text(
         (2.0 * margin + pw) as i64,
         30,
         "z = centre: x across, y up",
         BLACK,
         1,
-    );
+    )?;
     // vertical section, plane y = c.y
     let ox = margin;
     for i in 0..n {
@@ -235,7 +232,7 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
                 top + (hi.z - p.pos[i].z) * scale,
                 r * scale,
                 colour(p.mineral[i] as usize),
-            );
+            )?;
         }
     }
     // horizontal section, plane z = c.z
@@ -249,12 +246,12 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
                 top + (hi.y - p.pos[i].y) * scale,
                 r * scale,
                 colour(p.mineral[i] as usize),
-            );
+            )?;
         }
     }
     let mut y = (top + scale * size.z.max(size.y) + 20.0) as i64;
     for (m, min) in rock.minerals.iter().enumerate() {
-        cv.fill_rect(margin as i64, y, 16, 16, colour(m));
+        cv.fill_rect(margin as i64, y, 16, 16, colour(m))?;
         cv.text(
             margin as i64 + 24,
             y + 1,
@@ -266,7 +263,7 @@ pub(crate) fn cross_section(path: &Path, sim: &Simulation, rock: &Rock) -> Resul
             ),
             BLACK,
             2,
-        );
+        )?;
         y += 24;
     }
     cv.write_png(path)
