@@ -241,7 +241,7 @@ type JobFn<'a> =
 
 /// Run a test job whole; run it again killed half-way (a panic in the progress callback), which
 /// must leave its checkpoint (`run_dir(out_dir)` + `.checkpoint.bin`) behind; check that `other`
-/// inputs are refused naming `--resume`; resume it and check that it went on from the checkpoint
+/// inputs are refused naming `checkpointing.resume`; resume it and check that it went on from the checkpoint
 /// (not from the start), gave the uninterrupted `history.csv` and `cracks.csv` byte for byte,
 /// removed the checkpoint and cleared away a staging directory of a killed process.
 fn kill_and_resume(tag: &str, run_dir: &dyn Fn(&Path) -> PathBuf, run: JobFn, other: JobFn) {
@@ -275,7 +275,7 @@ fn kill_and_resume(tag: &str, run_dir: &dyn Fn(&Path) -> PathBuf, run: JobFn, ot
         resume: true,
     });
     let e = other(&killed, &mut |_| {}).unwrap_err().to_string();
-    assert!(e.contains("--resume"), "{e}");
+    assert!(e.contains("`checkpointing.resume`"), "{e}");
     // A staging directory of a killed process (a pid above Linux's largest).
     let name = dir.file_name().unwrap().to_string_lossy().to_string();
     let stale = dir.with_file_name(format!(".{name}.partial-4294967-0"));
@@ -436,13 +436,13 @@ fn specimen_job_writes_its_files_and_refuses_a_foreign_directory() {
         fresh.sim.flat_joints().pairs
     );
     assert_eq!(from_cache.stats.grains, fresh.stats.grains);
-    // A non-empty directory that is not a run directory is refused, naming --out.
+    // A non-empty directory that is not a run directory is refused, naming `out_dir`.
     let foreign = root.join("foreign");
     std::fs::create_dir_all(&foreign).unwrap();
     std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
     job.out_dir = foreign.clone();
     let e = run_specimen_job(&job, &mut |_| {}).unwrap_err().to_string();
-    assert!(e.contains("--out") && e.contains("foreign"), "{e}");
+    assert!(e.contains("`out_dir`") && e.contains("foreign"), "{e}");
     assert!(foreign.join("notes.txt").is_file());
     let _ = std::fs::remove_dir_all(&root);
 }
