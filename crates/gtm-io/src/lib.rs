@@ -16,7 +16,8 @@
 //!   [`read_csv_table`].
 //! * [`scene`]: the RON scene file ([`load_scene`], [`parse_scene`], [`Scene::validate`]) and
 //!   [`build_simulation`].
-//! * [`test_util`] (tests, or the `test-util` feature): a temporary directory removed on drop.
+//! * `test_util` (in tests, or with the feature `test-util`): a temporary directory removed on
+//!   drop.
 //!
 //! Everything is SI; column and array names carry their unit (`time_s`, `axial_stress_pa`).
 //! All errors are [`gtm_core::GtmError`]: [`GtmError::Io`](gtm_core::GtmError::Io) names the
