@@ -1317,6 +1317,46 @@ impl ContactLaw for FlatJoint {
     }
 }
 
+impl crate::bonded::BondedLaw for FlatJoint {
+    fn validate(p: &FlatJointParams) -> Result<()> {
+        p.validate()
+    }
+
+    /// [`FlatJointState::install`] (the interface has its own gap; the frictional part is not
+    /// kept).
+    fn install(
+        p: &FlatJointParams,
+        _linear: crate::linear::LinearState,
+        _gap: Real,
+    ) -> FlatJointState {
+        FlatJointState::install(p)
+    }
+
+    /// `σc` and `c` of the elements (one draw per joint).
+    fn strengths_mut(p: &mut FlatJointParams) -> crate::bonded::ScatteredStrengths<'_> {
+        crate::bonded::ScatteredStrengths {
+            tensile: &mut p.strength.tensile,
+            shear: &mut p.strength.cohesion,
+        }
+    }
+
+    /// One element state per element of the layout (`elements`).
+    fn check_state(p: &FlatJointParams, s: &FlatJointState) -> Result<()> {
+        let have = s.elements.len();
+        if have != p.element_count() {
+            return Err(gtm_core::GtmError::invalid(
+                "elements",
+                have,
+                format!(
+                    "must hold one state per element of its parameters ({})",
+                    p.element_count()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

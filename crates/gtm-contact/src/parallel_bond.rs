@@ -470,6 +470,25 @@ impl ContactLaw for ParallelBond {
     }
 }
 
+impl crate::bonded::BondedLaw for ParallelBond {
+    fn validate(p: &ParallelBondParams) -> Result<()> {
+        p.validate()
+    }
+
+    /// A stress-free bond beside the existing linear part ([`ParallelBondState::bonded`]).
+    fn install(_p: &ParallelBondParams, linear: LinearState, _gap: Real) -> ParallelBondState {
+        ParallelBondState::bonded(linear)
+    }
+
+    /// `σ̄c` and `c̄`.
+    fn strengths_mut(p: &mut ParallelBondParams) -> crate::bonded::ScatteredStrengths<'_> {
+        crate::bonded::ScatteredStrengths {
+            tensile: &mut p.strength.tensile,
+            shear: &mut p.strength.cohesion,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
