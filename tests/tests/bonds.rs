@@ -12,7 +12,7 @@ use gtm_core::contact::{
 };
 use gtm_core::particles::{Motion, ParticleStore};
 use gtm_core::Vec3;
-use gtm_sim::{BondChoice, BondLaw, SimSettings, Simulation};
+use gtm_sim::{BondCandidate, BondChoice, BondLaw, SimSettings, Simulation};
 use std::f64::consts::PI;
 
 const R: f64 = 1e-3;
@@ -84,8 +84,10 @@ fn cantilever(choice: impl Fn(&gtm_sim::BondCandidate) -> BondChoice) -> (f64, f
             ..Default::default()
         },
     );
-    let (a, b) = sim.install_bonds(1e-8, |c| Some((choice(c), 1))).unwrap();
-    assert_eq!(a + b, n - 1);
+    let installed = sim
+        .install_bonds(1e-8, |c: &BondCandidate| Ok(Some((choice(c), 1))))
+        .unwrap();
+    assert_eq!(installed.total(), n - 1);
     sim.particles.motion[0] = Motion::Prescribed;
     sim.particles.external_force[n - 1] = Vec3::new(0.0, p_tip, 0.0);
     let mut last = 0.0;
@@ -135,7 +137,7 @@ fn pulled_pair(choice: BondChoice, pull: Vec3) -> Simulation {
             ..Default::default()
         },
     );
-    sim.install_bonds(1e-8, |_| Some((choice.clone(), 7)))
+    sim.install_bonds(1e-8, |_: &BondCandidate| Ok(Some((choice.clone(), 7))))
         .unwrap();
     sim.particles.motion = vec![Motion::Prescribed; 2];
     sim.particles.vel[0] = -pull;
@@ -226,7 +228,7 @@ fn flat_joint_elements_break_one_record_each_at_their_centroids() {
     }
     // The interface is open: no tension is transmitted any more.
     let out = sim.contact_outputs();
-    let [_, _, _, fj, _] = sim.output_offsets();
+    let [_, _, _, fj, ..] = sim.output_offsets();
     assert_eq!(out[fj].force, Vec3::ZERO);
 }
 
@@ -239,7 +241,7 @@ fn bucket_path_matches<L: ContactLaw>(
     offset: usize,
 ) {
     let mut sim = chain(2, SimSettings::default());
-    sim.install_bonds(1e-8, |_| Some((choice.clone(), 0)))
+    sim.install_bonds(1e-8, |_: &BondCandidate| Ok(Some((choice.clone(), 0))))
         .unwrap();
     sim.particles.motion = vec![Motion::Prescribed; 2];
     let mut frame: Option<ContactFrame> = None;
@@ -307,11 +309,11 @@ fn bonds_enter_the_critical_time_step() {
     let free = chain(2, SimSettings::default());
     let mut bonded = chain(2, SimSettings::default());
     bonded
-        .install_bonds(1e-8, |c| {
-            Some((
+        .install_bonds(1e-8, |c: &BondCandidate| {
+            Ok(Some((
                 BondChoice::ParallelBond(pb_params(c.linear, strong(), 1.0)),
                 0,
-            ))
+            )))
         })
         .unwrap();
     assert!(bonded.dt_critical < free.dt_critical);
@@ -339,11 +341,12 @@ fn uniform_flat_joints_equal_the_explicit_rule() {
         .install_uniform_flat_joints(1e-8, E_BOND, KRATIO, 0.5, s)
         .unwrap();
     let mut b = chain(4, SimSettings::default());
-    let (_, m) = b
-        .install_bonds(1e-8, |_| {
-            Some((BondChoice::FlatJoint(fj_params(s, 1, 3)), 0))
+    let m = b
+        .install_bonds(1e-8, |_: &BondCandidate| {
+            Ok(Some((BondChoice::FlatJoint(fj_params(s, 1, 3)), 0)))
         })
-        .unwrap();
+        .unwrap()
+        .flat_joint;
     assert_eq!((n, m), (3, 3));
     let (fa, fb) = (a.flat_joints(), b.flat_joints());
     assert_eq!(fa.pairs, fb.pairs);

@@ -105,7 +105,7 @@ fn csv_bonded() -> Simulation {
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();
-    sim.install_bonds(0.02 * mean_r, |c| {
+    sim.install_bonds(0.02 * mean_r, |c: &gtm_sim::BondCandidate| {
         let fj = FlatJointParams::ball_ball(
             55e9,
             1.6,
@@ -117,9 +117,8 @@ fn csv_bonded() -> Simulation {
             1,
             1,
             Microstructure::Bonded,
-        )
-        .ok()?;
-        Some((BondChoice::FlatJoint(fj), 0))
+        )?;
+        Ok(Some((BondChoice::FlatJoint(fj), 0)))
     })
     .unwrap();
     sim

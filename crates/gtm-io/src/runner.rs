@@ -336,8 +336,9 @@ fn history_row(sim: &Simulation, s: &Sample) -> Vec<Real> {
         s.contacts as Real,
         s.unbalanced_force_ratio,
     ];
-    for (_, f, pos, stress) in &s.walls {
-        row.extend_from_slice(&[f.x, f.y, f.z, *pos, *stress]);
+    for w in &s.walls {
+        let f = w.force_n;
+        row.extend_from_slice(&[f.x, f.y, f.z, w.position_m, w.stress_pa]);
     }
     if sim.settings.track_energy {
         let e = &sim.energy;

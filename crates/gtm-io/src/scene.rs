@@ -79,7 +79,8 @@
 use std::path::{Path, PathBuf};
 
 use gtm_contact::{
-    BondStrength, FlatJointParams, LinearParams, Microstructure, ParallelBondParams,
+    BondStrength, ContactBondParams, FlatJointParams, LinearParams, Microstructure,
+    ParallelBondParams,
 };
 use gtm_core::error::{require_finite, require_non_negative, require_positive};
 use gtm_core::material::{ContactMaterial, Material};
@@ -89,7 +90,7 @@ use gtm_geom::neighbour::BroadPhaseKind;
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::packing::random_box_packing;
-use gtm_sim::{BondChoice, SimSettings, Simulation, Wall, WallArea};
+use gtm_sim::{BondCandidate, BondChoice, BondCounts, SimSettings, Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::io_err;
@@ -143,22 +144,35 @@ pub struct BondSpec {
     /// `Pair(a, b)` (material indices, 0-based, either order).
     #[serde(default)]
     pub materials: MaterialPair,
-    /// The law: `FlatJoint(...)` or `ParallelBond(...)`.
+    /// The law: `FlatJoint(...)`, `ParallelBond(...)` or `ContactBond(...)`.
     pub law: BondLawSpec,
-    /// Bond effective modulus E_b \[Pa\] (`k_n = E_b / (r_i + r_j)`).
+    /// Bond effective modulus E_b \[Pa\] (`k_n = E_b / (r_i + r_j)`); flat joints and parallel
+    /// bonds only (a contact bond has the linear springs of its materials).
+    #[serde(default = "not_given")]
     pub bond_modulus_pa: Real,
-    /// Bond normal-to-shear stiffness ratio κ_b = k_n / k_s \[-\].
+    /// Bond normal-to-shear stiffness ratio κ_b = k_n / k_s \[-\]; flat joints and parallel bonds.
+    #[serde(default = "not_given")]
     pub bond_stiffness_ratio: Real,
-    /// Tensile strength σ_c \[Pa\].
+    /// Tensile strength σ_c \[Pa\]; flat joints and parallel bonds (a contact bond's strengths are
+    /// forces, in its law).
+    #[serde(default = "not_given")]
     pub tensile_strength_pa: Real,
-    /// Cohesion c \[Pa\].
+    /// Cohesion c \[Pa\]; flat joints and parallel bonds.
+    #[serde(default = "not_given")]
     pub cohesion_pa: Real,
-    /// Friction angle φ of the bond's shear strength `c + σ tan φ` \[deg\], in [0, 90).
+    /// Friction angle φ of the bond's shear strength `c + σ tan φ` \[deg\], in [0, 90); flat joints
+    /// and parallel bonds.
+    #[serde(default = "not_given")]
     pub friction_angle_deg: Real,
     /// Contacts up to this gap are bonded (default `Absolute(gap_m: 0.0)`: touching or
     /// overlapping contacts).
     #[serde(default)]
     pub installation_gap: InstallationGap,
+}
+
+/// The value of a bond-rule field left out of the scene (NaN: refused where the law needs it).
+fn not_given() -> Real {
+    Real::NAN
 }
 
 /// The material pair a bond rule applies to.
@@ -196,6 +210,17 @@ pub enum BondLawSpec {
         /// Moment contribution β̄ in [0, 1]: 0 carries no moment in the bond's strength, 1 the
         /// full bending and twisting moments \[-\].
         moment_factor: Real,
+    },
+    /// A linear contact bond (PFC's `linearcbond`): the contact's linear springs (those of its two
+    /// materials) glued at the contact point, in tension and without slip, no moment, until the
+    /// tensile force reaches `tensile_strength_n` or the shear force `shear_strength_n`; then the
+    /// frictional linear contact. Takes none of the rule's `bond_*`, `*_pa` and
+    /// `friction_angle_deg` fields.
+    ContactBond {
+        /// Tensile strength F_n,c \[N\], > 0.
+        tensile_strength_n: Real,
+        /// Shear strength F_s,c \[N\], > 0.
+        shear_strength_n: Real,
     },
 }
 
@@ -256,6 +281,33 @@ impl BondSpec {
                     ));
                 }
             }
+        }
+        if let BondLawSpec::ContactBond {
+            tensile_strength_n,
+            shear_strength_n,
+        } = self.law
+        {
+            let p = format!("{prefix}.law");
+            require_positive(&format!("{p}.tensile_strength_n"), tensile_strength_n)?;
+            require_positive(&format!("{p}.shear_strength_n"), shear_strength_n)?;
+            for (name, v) in [
+                ("bond_modulus_pa", self.bond_modulus_pa),
+                ("bond_stiffness_ratio", self.bond_stiffness_ratio),
+                ("tensile_strength_pa", self.tensile_strength_pa),
+                ("cohesion_pa", self.cohesion_pa),
+                ("friction_angle_deg", self.friction_angle_deg),
+            ] {
+                if !v.is_nan() {
+                    return Err(GtmError::invalid(
+                        format!("{prefix}.{name}"),
+                        v,
+                        "is not used by a ContactBond (its springs are the materials' linear \
+                         ones, its strengths `tensile_strength_n` and `shear_strength_n` in \
+                         newtons); leave it out",
+                    ));
+                }
+            }
+            return self.validate_gap(prefix);
         }
         require_positive(&format!("{prefix}.bond_modulus_pa"), self.bond_modulus_pa)?;
         require_positive(
@@ -324,7 +376,13 @@ impl BondSpec {
                     ));
                 }
             }
+            BondLawSpec::ContactBond { .. } => {}
         }
+        self.validate_gap(prefix)
+    }
+
+    /// Check the installation gap (finite).
+    fn validate_gap(&self, prefix: &str) -> Result<()> {
         match self.installation_gap {
             InstallationGap::Absolute { gap_m } => {
                 require_finite(&format!("{prefix}.installation_gap.gap_m"), gap_m)
@@ -339,13 +397,15 @@ impl BondSpec {
     /// `linear`.
     ///
     /// # Errors
-    /// Those of the flat-joint and parallel-bond constructors (not reached by a validated rule).
+    /// Those of the bond constructors (not reached by a validated rule).
     pub fn bond(&self, ri: Real, rj: Real, linear: LinearParams) -> Result<BondChoice> {
-        let strength = BondStrength::new(
-            self.tensile_strength_pa,
-            self.cohesion_pa,
-            self.friction_angle_deg.to_radians(),
-        )?;
+        let strength = || {
+            BondStrength::new(
+                self.tensile_strength_pa,
+                self.cohesion_pa,
+                self.friction_angle_deg.to_radians(),
+            )
+        };
         Ok(match self.law {
             BondLawSpec::FlatJoint {
                 radial_elements,
@@ -359,7 +419,7 @@ impl BondSpec {
                 rj,
                 radius_multiplier,
                 friction,
-                strength,
+                strength()?,
                 radial_elements,
                 circumferential_elements,
                 Microstructure::Bonded,
@@ -375,7 +435,17 @@ impl BondSpec {
                 rj,
                 radius_multiplier,
                 moment_factor,
-                strength,
+                strength()?,
+            )?),
+            BondLawSpec::ContactBond {
+                tensile_strength_n,
+                shear_strength_n,
+            } => BondChoice::ContactBond(ContactBondParams::ball_ball(
+                linear,
+                ri,
+                rj,
+                tensile_strength_n,
+                shear_strength_n,
             )?),
         })
     }
@@ -1194,15 +1264,15 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
 }
 
 /// Install the scene's bonds ([`Scene::bonds`], [`BondSpec`]) on `sim`, built from the scene
-/// and not stepped yet. Returns the parallel bonds and flat joints installed.
+/// and not stepped yet. Returns the bonds installed per law.
 ///
 /// # Errors
 /// [`GtmError::InvalidInput`] naming `bonds[k].installation_gap` when a rule's gap exceeds the
 /// Verlet skin (contacts farther apart are not seen; raise `run.settings.skin_m`), and the errors
 /// of the bond constructors and of [`Simulation::install_bonds`].
-pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<(usize, usize)> {
+pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<BondCounts> {
     if scene.bonds.is_empty() {
-        return Ok((0, 0));
+        return Ok(BondCounts::default());
     }
     let r_max = sim.particles.radius.iter().copied().fold(0.0, Real::max);
     let mut widest: Real = Real::NEG_INFINITY;
@@ -1221,37 +1291,28 @@ pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<(usize
         }
         widest = widest.max(g);
     }
-    let p = sim.particles.clone();
-    let mut err: Option<GtmError> = None;
-    let counts = sim.install_bonds(widest, |c| {
-        let (ri, rj) = (p.radius[c.i], p.radius[c.j]);
-        let k = bond_rule_of(
+    sim.install_bonds(widest, |c: &BondCandidate| {
+        let [ri, rj] = c.radius;
+        let Some(k) = bond_rule_of(
             &scene.bonds,
-            p.material[c.i] as usize,
-            p.material[c.j] as usize,
-        )?;
+            c.material[0] as usize,
+            c.material[1] as usize,
+        ) else {
+            return Ok(None);
+        };
         let rule = &scene.bonds[k];
         if c.gap > rule.installation_gap.gap_for(ri, rj) {
-            return None;
+            return Ok(None);
         }
         match rule.bond(ri, rj, c.linear) {
-            Ok(b) => Some((b, k as u32)),
-            Err(e) => {
-                err.get_or_insert_with(|| {
-                    GtmError::invalid(
-                        format!("bonds[{k}]"),
-                        format!("the contact of particles {} and {}", c.i, c.j),
-                        e.to_string(),
-                    )
-                });
-                None
-            }
+            Ok(b) => Ok(Some((b, k as u32))),
+            Err(e) => Err(GtmError::invalid(
+                format!("bonds[{k}]"),
+                format!("the contact of particles {} and {}", c.i, c.j),
+                e.to_string(),
+            )),
         }
-    })?;
-    match err {
-        Some(e) => Err(e),
-        None => Ok(counts),
-    }
+    })
 }
 
 #[cfg(test)]

@@ -211,13 +211,12 @@ fn bonded_checkpoint() -> Vec<u8> {
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     let strength = BondStrength::new(2e6, 6e6, 30f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();
-    sim.install_bonds(0.02e-3, |c| {
+    sim.install_bonds(0.02e-3, |c: &gtm_sim::BondCandidate| {
         let (ri, rj) = (radius[c.i], radius[c.j]);
         if (c.i + c.j) % 2 == 0 {
             let lin: LinearParams = c.linear;
             ParallelBondParams::ball_ball(lin, 20e9, 1.5, ri, rj, 1.0, 0.5, strength)
-                .ok()
-                .map(|p| (BondChoice::ParallelBond(p), 1))
+                .map(|p| Some((BondChoice::ParallelBond(p), 1)))
         } else {
             FlatJointParams::ball_ball(
                 20e9,
@@ -231,8 +230,7 @@ fn bonded_checkpoint() -> Vec<u8> {
                 3,
                 Microstructure::Bonded,
             )
-            .ok()
-            .map(|p| (BondChoice::FlatJoint(p), 2))
+            .map(|p| Some((BondChoice::FlatJoint(p), 2)))
         }
     })
     .unwrap();

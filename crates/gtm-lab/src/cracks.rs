@@ -35,7 +35,8 @@ impl CrackCategory {
         CrackCategory::GrainBoundaryShear,
     ];
 
-    /// Category of a break: `FlatJoint → intra-grain`, `ParallelBond → grain boundary`, then
+    /// Category of a break: `FlatJoint → intra-grain`, `ParallelBond` and `ContactBond → grain
+    /// boundary`, then
     /// `Tension → tensile`, `Shear → shear`.
     pub fn of(law: BondLaw, mode: BreakMode) -> Self {
         match (law, mode) {
@@ -43,6 +44,9 @@ impl CrackCategory {
             (BondLaw::FlatJoint, BreakMode::Shear) => CrackCategory::IntraGrainShear,
             (BondLaw::ParallelBond, BreakMode::Tension) => CrackCategory::GrainBoundaryTensile,
             (BondLaw::ParallelBond, BreakMode::Shear) => CrackCategory::GrainBoundaryShear,
+            // A contact bond, like a parallel bond, joins two particles at a point.
+            (BondLaw::ContactBond, BreakMode::Tension) => CrackCategory::GrainBoundaryTensile,
+            (BondLaw::ContactBond, BreakMode::Shear) => CrackCategory::GrainBoundaryShear,
         }
     }
 
@@ -180,12 +184,12 @@ impl CrackCounts {
     }
 
     /// Whether the counts agree with the simulation's always-kept [`BreakCounts`]
-    /// (flat joint ↔ intra-grain, parallel bond ↔ grain boundary, mode by mode).
+    /// (flat joint ↔ intra-grain, parallel and contact bonds ↔ grain boundary, mode by mode).
     pub fn matches_break_counts(&self, b: &BreakCounts) -> bool {
         self.intra_grain_tensile == b.flat_joint_tension
             && self.intra_grain_shear == b.flat_joint_shear
-            && self.grain_boundary_tensile == b.parallel_bond_tension
-            && self.grain_boundary_shear == b.parallel_bond_shear
+            && self.grain_boundary_tensile == b.parallel_bond_tension + b.contact_bond_tension
+            && self.grain_boundary_shear == b.parallel_bond_shear + b.contact_bond_shear
             && self.total == b.total()
     }
 }

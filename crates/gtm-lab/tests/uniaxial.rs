@@ -494,7 +494,7 @@ fn mixed_cylinder() -> Simulation {
     );
     let strength = strength();
     let radius = sim.particles.radius.clone();
-    sim.install_bonds(INSTALLATION_GAP, |c| {
+    sim.install_bonds(INSTALLATION_GAP, |c: &gtm_sim::BondCandidate| {
         let (r1, r2) = (radius[c.i], radius[c.j]);
         let fj = |nr, nal| {
             FlatJointParams::ball_ball(
@@ -521,7 +521,7 @@ fn mixed_cylinder() -> Simulation {
         } else {
             fj(2, 4)
         };
-        Some((choice.unwrap(), 0))
+        Ok(Some((choice?, 0)))
     })
     .unwrap();
     sim

@@ -16,7 +16,7 @@ use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{BondChoice, Simulation};
+use gtm_sim::{BondCandidate, BondChoice, Simulation};
 use std::time::Duration;
 
 const MM: f64 = 1e-3;
@@ -52,7 +52,7 @@ fn strength() -> BondStrength {
 fn bonded(with_fj: bool) -> Simulation {
     let mut sim = base();
     let p = sim.particles.clone();
-    sim.install_bonds(0.0, |c| {
+    sim.install_bonds(0.0, |c: &BondCandidate| {
         let (r1, r2) = (p.radius[c.i], p.radius[c.j]);
         let choice = if with_fj {
             BondChoice::FlatJoint(
@@ -76,7 +76,7 @@ fn bonded(with_fj: bool) -> Simulation {
                     .unwrap(),
             )
         };
-        Some((choice, 0))
+        Ok(Some((choice, 0)))
     })
     .unwrap();
     sim

@@ -11,7 +11,7 @@ use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondPar
 use gtm_sim::reference::{
     benchmark_box_packing, benchmark_granite, benchmark_particles, benchmark_settings,
 };
-use gtm_sim::{BondChoice, Simulation};
+use gtm_sim::{BondCandidate, BondChoice, Simulation};
 use std::time::Instant;
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -54,7 +54,7 @@ fn main() {
     let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();
     if bond != "none" {
-        sim.install_bonds(gap_factor * mean_r, |c| {
+        sim.install_bonds(gap_factor * mean_r, |c: &BondCandidate| {
             let (r1, r2) = (radius[c.i], radius[c.j]);
             let fj = |nal| {
                 BondChoice::FlatJoint(
@@ -81,7 +81,7 @@ fn main() {
                 ),
                 _ => fj(3),
             };
-            Some((choice, 0))
+            Ok(Some((choice, 0)))
         })
         .unwrap();
     }

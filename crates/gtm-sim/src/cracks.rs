@@ -1,27 +1,10 @@
 //! Crack records (physics.md §6): one record per bond or flat-joint element break.
 
 use gtm_core::contact::BreakMode;
+
+pub use crate::laws::{BondLaw, BreakCounts};
 use gtm_core::{Real, Vec3};
 use serde::{Deserialize, Serialize};
-
-/// Which law a broken contact used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum BondLaw {
-    /// Linear parallel bond.
-    ParallelBond,
-    /// Flat joint.
-    FlatJoint,
-}
-
-impl BondLaw {
-    /// Name used in outputs.
-    pub fn name(self) -> &'static str {
-        match self {
-            BondLaw::ParallelBond => "parallel_bond",
-            BondLaw::FlatJoint => "flat_joint",
-        }
-    }
-}
 
 /// One break: a crack disc at the broken bond or element.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -60,35 +43,3 @@ pub struct CrackRecord {
     pub energy_j: Real,
 }
 
-/// Break counts by law and mode (always kept, whether or not the log is).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct BreakCounts {
-    /// Parallel bonds broken in tension.
-    pub parallel_bond_tension: u64,
-    /// Parallel bonds broken in shear.
-    pub parallel_bond_shear: u64,
-    /// Flat-joint elements broken in tension.
-    pub flat_joint_tension: u64,
-    /// Flat-joint elements broken in shear.
-    pub flat_joint_shear: u64,
-}
-
-impl BreakCounts {
-    /// Count one break.
-    pub fn count(&mut self, law: BondLaw, mode: BreakMode) {
-        match (law, mode) {
-            (BondLaw::ParallelBond, BreakMode::Tension) => self.parallel_bond_tension += 1,
-            (BondLaw::ParallelBond, BreakMode::Shear) => self.parallel_bond_shear += 1,
-            (BondLaw::FlatJoint, BreakMode::Tension) => self.flat_joint_tension += 1,
-            (BondLaw::FlatJoint, BreakMode::Shear) => self.flat_joint_shear += 1,
-        }
-    }
-
-    /// All breaks.
-    pub fn total(&self) -> u64 {
-        self.parallel_bond_tension
-            + self.parallel_bond_shear
-            + self.flat_joint_tension
-            + self.flat_joint_shear
-    }
-}

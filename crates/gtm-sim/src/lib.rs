@@ -8,6 +8,7 @@ pub mod bucket;
 pub mod cracks;
 pub mod energy;
 pub mod envelope;
+pub mod laws;
 pub mod packing;
 pub mod reference;
 pub mod scatter;
@@ -19,5 +20,14 @@ pub use energy::EnergyLedger;
 /// The reference relaxed packing (re-exported from `gtm-geom`).
 pub use gtm_geom::samples;
 pub use scatter::StrengthScatter;
-pub use sim::{BondCandidate, BondChoice, MemoryUse, Sample, SimSettings, Simulation, SIM_MAGIC};
+pub use laws::{BondCounts, MemoryUse, StoredBond};
+pub use sim::{
+    BondCandidate, BondChoice, BondRule, Sample, SimSettings, Simulation, WallSample, SIM_MAGIC,
+};
 pub use wall::{Wall, WallArea};
+
+// Everything a user needs to build a wall: the shape (`gtm-geom`), the motion (`gtm-integrate`)
+// and the contact material (`gtm-core`), beside [`Wall`] and [`WallArea`].
+pub use gtm_core::material::ContactMaterial;
+pub use gtm_geom::walls::WallShape;
+pub use gtm_integrate::wall::WallMotion;

@@ -7,7 +7,9 @@
 //! distribution is a symmetric truncated normal (its mean stays the installed mean). Normal
 //! deviates come from the Box–Muller transform of the portable PCG generator, so the same seed
 //! gives the same strengths on every machine. Contacts are visited in bucket order (parallel
-//! bonds, then flat joints, each sorted by particle pair); a flat joint's elements share its draw.
+//! bonds, then flat joints, then contact bonds, each sorted by particle pair); a flat joint's
+//! elements share its draw. A contact bond's strengths are forces: its tensile strength `F_n,c`
+//! takes the tensile scatter and its shear strength `F_s,c` the cohesion scatter.
 
 use crate::cracks::BondLaw;
 use crate::sim::Simulation;
@@ -68,8 +70,8 @@ impl Simulation {
         s.validate("strength_scatter")?;
         let mut rng = rng_stream(seed, 0x5CA7_7E12);
         self.for_each_bond_strength(|_law: BondLaw, _c, st| {
-            st.tensile = truncated_normal(&mut rng, st.tensile, s.tensile_cv, s.truncate_sigmas);
-            st.cohesion = truncated_normal(&mut rng, st.cohesion, s.cohesion_cv, s.truncate_sigmas);
+            *st.tensile = truncated_normal(&mut rng, *st.tensile, s.tensile_cv, s.truncate_sigmas);
+            *st.shear = truncated_normal(&mut rng, *st.shear, s.cohesion_cv, s.truncate_sigmas);
         });
         Ok(())
     }

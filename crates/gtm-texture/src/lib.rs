@@ -389,32 +389,23 @@ fn finish_texture(
     let mut sim = Simulation::new(ps, materials, vec![], settings)?;
     let classes = contact_classes(rock);
     progress("bonds", 0.9);
-    let mut err: Option<GtmError> = None;
     {
         let p = sim.particles.clone();
-        sim.install_bonds(gap_max, |c| {
-            if c.gap > gap_ratio * p.radius[c.i].min(p.radius[c.j]) {
-                return None;
+        sim.install_bonds(gap_max, |c: &gtm_sim::BondCandidate| {
+            if c.gap > gap_ratio * c.radius[0].min(c.radius[1]) {
+                return Ok(None);
             }
-            match texture::bond_for(
+            texture::bond_for(
                 &classes,
                 &rock.bonds,
                 s,
                 (p.grain[c.i], p.grain[c.j]),
-                (p.mineral[c.i], p.mineral[c.j]),
-                (p.radius[c.i], p.radius[c.j]),
+                (c.mineral[0], c.mineral[1]),
+                (c.radius[0], c.radius[1]),
                 (p.mass[c.i], p.mass[c.j]),
-            ) {
-                Ok(b) => Some(b),
-                Err(e) => {
-                    err.get_or_insert(e);
-                    None
-                }
-            }
+            )
+            .map(Some)
         })?;
-    }
-    if let Some(e) = err {
-        return Err(e);
     }
     let stats = compute_stats(
         rock,

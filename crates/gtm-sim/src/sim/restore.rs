@@ -12,13 +12,15 @@
 
 use super::Simulation;
 use crate::bucket::Bucket;
+use crate::laws::{BondVisitor, StoredBond};
 use crate::wall::WallArea;
 use gtm_core::contact::ContactLaw;
 use gtm_core::error::{require_non_negative, require_positive};
 use gtm_core::{GtmError, Result};
 
-/// Magic of a [`Simulation::checkpoint`]: format version 1.
-pub const SIM_MAGIC: &[u8; 8] = b"GTMSIM01";
+/// Magic of a [`Simulation::checkpoint`]: format version 2 (version 1 had no contact-bond
+/// bucket).
+pub const SIM_MAGIC: &[u8; 8] = b"GTMSIM02";
 
 fn bad(field: impl Into<String>, value: impl std::fmt::Display, reason: &str) -> GtmError {
     GtmError::invalid(format!("checkpoint: {}", field.into()), value, reason)
@@ -84,6 +86,29 @@ fn check_bucket<L: ContactLaw>(
         }
     }
     Ok(())
+}
+
+/// Checks every bonded bucket: its arrays and pairs ([`check_bucket`]), its parameters
+/// ([`gtm_contact::BondedLaw::validate`]) and states ([`gtm_contact::BondedLaw::check_state`]).
+struct CheckBonded {
+    n: usize,
+    result: Result<()>,
+}
+
+impl BondVisitor for CheckBonded {
+    fn visit<L: StoredBond>(&mut self, b: &Bucket<L>) {
+        if self.result.is_err() {
+            return;
+        }
+        self.result = check_bucket(L::BUCKET, b, self.n, self.n, true).and_then(|()| {
+            for (c, (prm, st)) in b.params.iter().zip(&b.state).enumerate() {
+                L::validate(prm).map_err(|e| prefix(e, &format!("{}.params[{c}]", L::BUCKET)))?;
+                L::check_state(prm, st)
+                    .map_err(|e| prefix(e, &format!("{}.state[{c}]", L::BUCKET)))?;
+            }
+            Ok(())
+        });
+    }
 }
 
 impl Simulation {
@@ -182,59 +207,31 @@ impl Simulation {
         }
         check_bucket("linear", &self.linear, n, n, true)?;
         check_bucket("wall_linear", &self.wall_linear, n, nw, false)?;
-        check_bucket("pbond", &self.pbond, n, n, true)?;
-        check_bucket("fjoint", &self.fjoint, n, n, true)?;
-        for (c, prm) in self.pbond.params.iter().enumerate() {
-            prm.validate()
-                .map_err(|e| prefix(e, &format!("pbond.params[{c}]")))?;
-        }
-        for (c, prm) in self.fjoint.params.iter().enumerate() {
-            prm.validate()
-                .map_err(|e| prefix(e, &format!("fjoint.params[{c}]")))?;
-            let have = self.fjoint.state[c].elements.len();
-            if have != prm.element_count() {
-                return Err(bad(
-                    format!("fjoint.state[{c}].elements"),
-                    have,
-                    &format!(
-                        "must hold one state per element of its parameters ({})",
-                        prm.element_count()
-                    ),
-                ));
-            }
-        }
+        let mut bonded = CheckBonded { n, result: Ok(()) };
+        self.bonds.visit(&mut bonded);
+        bonded.result?;
         // The bonded keys are exactly the pairs of the bonded buckets, sorted.
-        let mut keys: Vec<[u32; 2]> = self
-            .pbond
-            .pairs
-            .iter()
-            .chain(self.fjoint.pairs.iter())
-            .copied()
-            .collect();
-        keys.sort_unstable();
+        let keys = self.bonds.sorted_keys();
         if keys != self.bonded_keys {
             return Err(bad(
                 "bonded_keys",
                 self.bonded_keys.len(),
                 &format!(
-                    "must be the {} sorted pairs of the parallel-bond and flat-joint buckets",
+                    "must be the {} sorted pairs of the bonded buckets",
                     keys.len()
                 ),
             ));
         }
         if keys.windows(2).any(|w| w[0] == w[1]) {
             return Err(bad(
-                "pbond/fjoint.pairs",
+                "bonded pairs",
                 "a pair bonded twice",
                 "a pair has at most one bond",
             ));
         }
         for (k, c) in self.cracks.iter().enumerate() {
             let [i, j] = c.particles;
-            let bucket = match c.law {
-                crate::cracks::BondLaw::ParallelBond => self.pbond.len(),
-                crate::cracks::BondLaw::FlatJoint => self.fjoint.len(),
-            };
+            let bucket = self.bonds.lens()[c.law.index()];
             if i as usize >= n || j as usize >= n || c.contact as usize >= bucket {
                 return Err(bad(
                     format!("cracks[{k}]"),
