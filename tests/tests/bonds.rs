@@ -24,21 +24,35 @@ fn strong() -> BondStrength {
 }
 
 fn pb_params(lin: gtm_contact::LinearParams, s: BondStrength, beta: f64) -> ParallelBondParams {
-    ParallelBondParams::ball_ball(lin, E_BOND, KRATIO, R, R, 1.0, beta, s).unwrap()
+    ParallelBondParams::ball_ball(
+        lin,
+        &gtm_contact::ParallelBondProperties {
+            modulus_pa: E_BOND,
+            stiffness_ratio: KRATIO,
+            radius_multiplier: 1.0,
+            moment_factor: beta,
+            strength: s,
+        },
+        R,
+        R,
+    )
+    .unwrap()
 }
 
 fn fj_params(s: BondStrength, nr: u16, nal: u16) -> FlatJointParams {
     FlatJointParams::ball_ball(
-        E_BOND,
-        KRATIO,
+        &gtm_contact::FlatJointProperties {
+            modulus_pa: E_BOND,
+            stiffness_ratio: KRATIO,
+            radius_multiplier: 1.0,
+            friction: 0.5,
+            strength: s,
+            radial_elements: nr,
+            circumferential_elements: nal,
+            microstructure: Microstructure::Bonded,
+        },
         R,
         R,
-        1.0,
-        0.5,
-        s,
-        nr,
-        nal,
-        Microstructure::Bonded,
     )
     .unwrap()
 }

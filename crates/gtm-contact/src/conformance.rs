@@ -679,8 +679,19 @@ mod tests {
     #[test]
     fn parallel_bond_conforms_intact_and_breaking() {
         let strong = BondStrength::new(1e12, 1e12, 0.5).unwrap();
-        let p =
-            ParallelBondParams::ball_ball(linear(), 30e9, 2.0, R1, R2, 1.0, 1.0, strong).unwrap();
+        let p = ParallelBondParams::ball_ball(
+            linear(),
+            &crate::parallel_bond::ParallelBondProperties {
+                modulus_pa: 30e9,
+                stiffness_ratio: 2.0,
+                radius_multiplier: 1.0,
+                moment_factor: 1.0,
+                strength: strong,
+            },
+            R1,
+            R2,
+        )
+        .unwrap();
         let new = || ParallelBondState::bonded(LinearState::default());
         let r = show(check_all::<ParallelBond>(
             &p,
@@ -712,16 +723,18 @@ mod tests {
         let strong = BondStrength::new(1e12, 1e12, 0.5).unwrap();
         for (nr, nal) in [(1, 3), (2, 4), (1, 1)] {
             let p = FlatJointParams::ball_ball(
-                30e9,
-                2.0,
+                &crate::flat_joint::FlatJointProperties {
+                    modulus_pa: 30e9,
+                    stiffness_ratio: 2.0,
+                    radius_multiplier: 1.0,
+                    friction: 0.5,
+                    strength: strong,
+                    radial_elements: nr,
+                    circumferential_elements: nal,
+                    microstructure: Microstructure::Bonded,
+                },
                 R1,
                 R2,
-                1.0,
-                0.5,
-                strong,
-                nr,
-                nal,
-                Microstructure::Bonded,
             )
             .unwrap();
             let new = || FlatJointState::install(&p);

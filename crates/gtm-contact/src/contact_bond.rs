@@ -32,7 +32,7 @@
 //! with `U_after`, `F_after` those of the frictional contact at the end of the break step; the
 //! slip of the break step is part of it (its `slip_work` is 0).
 //!
-//! Strain energy (bonded or not): `F_n²/(2 k_n) + |F_s|²/(2 k_s)` ([`Linear::energy`]).
+//! Strain energy (bonded or not): `F_n²/(2 k_n) + |F_s|²/(2 k_s)`, that of the linear springs.
 //! Time-step stiffness: that of the linear part, bonded or not.
 
 use crate::bonded::{BondedLaw, ScatteredStrengths};

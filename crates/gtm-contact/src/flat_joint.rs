@@ -668,6 +668,29 @@ impl TryFrom<FlatJointParamsData> for FlatJointParams {
     }
 }
 
+/// What a flat joint is made of, whatever the contact: the named inputs of
+/// [`FlatJointParams::ball_ball`] and [`FlatJointParams::ball_wall`] (one value per contact
+/// class; the radii come per contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlatJointProperties {
+    /// Effective modulus E* \[Pa\]: `k_n = E*/L` (`L = R1 + R2`, or `R_ball`).
+    pub modulus_pa: Real,
+    /// Normal-to-shear stiffness ratio κ* = k_n/k_s \[-\].
+    pub stiffness_ratio: Real,
+    /// Radius multiplier λ: interface radius `λ min(R1, R2)` (or `λ R_ball`) \[-\].
+    pub radius_multiplier: Real,
+    /// Friction coefficient μ of unbonded elements \[-\].
+    pub friction: Real,
+    /// Strength of the bonded elements.
+    pub strength: BondStrength,
+    /// Elements along the radius N_r (≥ 1).
+    pub radial_elements: u16,
+    /// Elements around the circumference N_α (≥ 1).
+    pub circumferential_elements: u16,
+    /// Bonded, gapped or slit.
+    pub microstructure: Microstructure,
+}
+
 impl FlatJointParams {
     /// Parameters from the stiffnesses per unit area, friction, strength, interface radius `R̄`,
     /// the element counts `N_r`, `N_α` and the microstructural type.
@@ -717,20 +740,19 @@ impl FlatJointParams {
         Ok(p)
     }
 
-    /// Deformability method for a ball–ball contact: `R̄ = λ min(R1, R2)`, `k_n = E*/(R1 + R2)`,
-    /// `k_s = k_n/κ*`.
-    pub fn ball_ball(
-        modulus: Real,
-        kratio: Real,
-        r1: Real,
-        r2: Real,
-        radius_multiplier: Real,
-        friction: Real,
-        strength: BondStrength,
-        nr: u16,
-        nal: u16,
-        microstructure: Microstructure,
-    ) -> Result<Self> {
+    /// Deformability method for a ball–ball contact of radii `r1`, `r2` with the properties
+    /// `props`: `R̄ = λ min(R1, R2)`, `k_n = E*/(R1 + R2)`, `k_s = k_n/κ*`.
+    pub fn ball_ball(props: &FlatJointProperties, r1: Real, r2: Real) -> Result<Self> {
+        let FlatJointProperties {
+            modulus_pa: modulus,
+            stiffness_ratio: kratio,
+            radius_multiplier,
+            friction,
+            strength,
+            radial_elements: nr,
+            circumferential_elements: nal,
+            microstructure,
+        } = *props;
         require_positive("flat_joint.r1", r1)?;
         require_positive("flat_joint.r2", r2)?;
         require_positive("flat_joint.modulus", modulus)?;
@@ -749,19 +771,19 @@ impl FlatJointParams {
         )
     }
 
-    /// Deformability method for a ball–wall contact: `R̄ = λ R_ball`, `k_n = E*/R_ball`,
-    /// `k_s = k_n/κ*`.
-    pub fn ball_wall(
-        modulus: Real,
-        kratio: Real,
-        r_ball: Real,
-        radius_multiplier: Real,
-        friction: Real,
-        strength: BondStrength,
-        nr: u16,
-        nal: u16,
-        microstructure: Microstructure,
-    ) -> Result<Self> {
+    /// Deformability method for a ball–wall contact of ball radius `r_ball` with the properties
+    /// `props`: `R̄ = λ R_ball`, `k_n = E*/R_ball`, `k_s = k_n/κ*`.
+    pub fn ball_wall(props: &FlatJointProperties, r_ball: Real) -> Result<Self> {
+        let FlatJointProperties {
+            modulus_pa: modulus,
+            stiffness_ratio: kratio,
+            radius_multiplier,
+            friction,
+            strength,
+            radial_elements: nr,
+            circumferential_elements: nal,
+            microstructure,
+        } = *props;
         require_positive("flat_joint.r_ball", r_ball)?;
         require_positive("flat_joint.modulus", modulus)?;
         require_positive("flat_joint.kratio", kratio)?;
@@ -1046,10 +1068,11 @@ fn element_energy(
 #[derive(Debug, Clone, Copy)]
 pub struct FlatJoint;
 
+/// The kernel behind [`ContactLaw`] (its one public name).
 impl FlatJoint {
     /// The force-displacement update of physics.md §3 (see the module docs). The geometric gap
     /// `g.gap` is not used: the surface gap is carried incrementally.
-    pub fn update(
+    fn update(
         p: &FlatJointParams,
         g: &ContactGeometry,
         k: &RelativeMotion,
@@ -1253,7 +1276,7 @@ impl FlatJoint {
     }
 
     /// Strain energy of the bonded elements and of the closed parts of the unbonded ones.
-    pub fn energy(p: &FlatJointParams, s: &FlatJointState) -> Real {
+    fn energy(p: &FlatJointParams, s: &FlatJointState) -> Real {
         if s.elements.len() != p.element_count() {
             return 0.0;
         }
@@ -1421,7 +1444,21 @@ mod tests {
     }
 
     fn params(nr: u16, nal: u16, strength: BondStrength, m: Microstructure) -> FlatJointParams {
-        FlatJointParams::ball_ball(60e9, 2.0, R, 1.4 * R, 1.0, 0.6, strength, nr, nal, m).unwrap()
+        FlatJointParams::ball_ball(
+            &FlatJointProperties {
+                modulus_pa: 60e9,
+                stiffness_ratio: 2.0,
+                radius_multiplier: 1.0,
+                friction: 0.6,
+                strength: strength,
+                radial_elements: nr,
+                circumferential_elements: nal,
+                microstructure: m,
+            },
+            R,
+            1.4 * R,
+        )
+        .unwrap()
     }
 
     fn step(
@@ -2135,15 +2172,17 @@ mod tests {
         assert_rel(ts.k_twist, p.ks * PI * R.powi(4) / 2.0, 1e-15, "ks J");
         assert_rel(ts.k_bend, p.kn * PI * R.powi(4) / 4.0, 1e-15, "kn I");
         let w = FlatJointParams::ball_wall(
-            60e9,
-            2.0,
+            &FlatJointProperties {
+                modulus_pa: 60e9,
+                stiffness_ratio: 2.0,
+                radius_multiplier: 0.5,
+                friction: 0.6,
+                strength: strong(),
+                radial_elements: 1,
+                circumferential_elements: 3,
+                microstructure: Microstructure::Slit,
+            },
             R,
-            0.5,
-            0.6,
-            strong(),
-            1,
-            3,
-            Microstructure::Slit,
         )
         .unwrap();
         assert_rel(w.kn, 60e9 / R, 1e-15, "wall k_n");
@@ -2176,16 +2215,18 @@ mod tests {
         ));
         assert!(e.contains("flat_joint.microstructure.g0"), "{e}");
         let e = m(FlatJointParams::ball_ball(
-            -1.0,
-            2.0,
+            &FlatJointProperties {
+                modulus_pa: -1.0,
+                stiffness_ratio: 2.0,
+                radius_multiplier: 1.0,
+                friction: 0.5,
+                strength: strong(),
+                radial_elements: 1,
+                circumferential_elements: 3,
+                microstructure: ms,
+            },
             R,
             R,
-            1.0,
-            0.5,
-            strong(),
-            1,
-            3,
-            ms,
         ));
         assert!(e.contains("flat_joint.modulus"), "{e}");
         let e = m(FlatJointParams::new(

@@ -28,9 +28,10 @@ pub use bonded::{BondedLaw, ScatteredStrengths};
 pub use contact_bond::{ContactBond, ContactBondParams, ContactBondState};
 pub use flat_joint::{
     ElementGeometry, ElementLayout, ElementStates, FlatJoint, FlatJointElement, FlatJointParams,
-    FlatJointState, Microstructure, Moments,
+    FlatJointProperties, FlatJointState, Microstructure, Moments,
 };
 pub use linear::{Linear, LinearParams, LinearState};
 pub use parallel_bond::{
-    BondState, BondStrength, ParallelBond, ParallelBondParams, ParallelBondState,
+    BondState, BondStrength, ParallelBond, ParallelBondParams, ParallelBondProperties,
+    ParallelBondState,
 };

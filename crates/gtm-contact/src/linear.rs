@@ -119,6 +119,9 @@ pub struct LinearState {
 #[derive(Debug, Clone, Copy)]
 pub struct Linear;
 
+/// The kernel, crate-internal: [`ContactLaw`] is the one public name of each function. The
+/// bonded laws call these directly for their linear part (`update` without an events vector and
+/// always inlined, `timestep_stiffness` without a state).
 impl Linear {
     /// The force-displacement update of physics.md §1, steps 1–5.
     ///
@@ -126,7 +129,7 @@ impl Linear {
     /// `−½(F_s,old + F_s,new)·Δu_s^slip`, `Δu_s^slip = Δu_s + (F_s,new − F_s,old)/ks`;
     /// `dashpot_work` is `−F^d·Δu`.
     #[inline(always)]
-    pub fn update(
+    pub(crate) fn update(
         p: &LinearParams,
         g: &ContactGeometry,
         k: &RelativeMotion,
@@ -206,7 +209,7 @@ impl Linear {
 
     /// Elastic energy of the linear springs: `F_n²/(2 kn) + |F_s|²/(2 ks)`.
     #[inline]
-    pub fn energy(p: &LinearParams, s: &LinearState) -> Real {
+    pub(crate) fn energy(p: &LinearParams, s: &LinearState) -> Real {
         let mut e = 0.0;
         if p.kn > 0.0 {
             e += s.normal_force * s.normal_force / (2.0 * p.kn);
@@ -219,7 +222,7 @@ impl Linear {
 
     /// Time-step stiffness `(kn, ks)`, each divided by `(√(1+β²) − β)²` when dashpots are on.
     #[inline]
-    pub fn timestep_stiffness(p: &LinearParams) -> TimestepStiffness {
+    pub(crate) fn timestep_stiffness(p: &LinearParams) -> TimestepStiffness {
         let f = |b: Real| {
             let d = (1.0 + b * b).sqrt() - b;
             1.0 / (d * d)

@@ -13,7 +13,7 @@
 //! `k̄n`, `k̄s` are stiffnesses per unit area \[Pa/m\]; there is no area factor.
 //!
 //! # Force-displacement law per step (order as in PFC)
-//! 1. Linear part and dashpots, exactly [`Linear::update`].
+//! 1. Linear part and dashpots, exactly the [`Linear`] law.
 //! 2. If bonded, incremental update in the local frame, `F̄n` compression-positive:
 //!    `F̄n ← F̄n − k̄n Ā Δδn`, `F̄s ← F̄s − k̄s Ā Δu_s`, `M̄t ← M̄t − k̄s J̄ Δθ_t`,
 //!    `M̄b ← M̄b − k̄n Ī Δθ_b`.
@@ -153,6 +153,23 @@ pub struct ParallelBondParams {
     pub strength: BondStrength,
 }
 
+/// What a parallel bond is made of, whatever the contact: the named inputs of
+/// [`ParallelBondParams::ball_ball`] and [`ParallelBondParams::ball_wall`] (one value per contact
+/// class; the radii and the linear part come per contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParallelBondProperties {
+    /// Bond effective modulus Ē* \[Pa\]: `k̄n = Ē*/L` (`L = R1 + R2`, or `R_ball`).
+    pub modulus_pa: Real,
+    /// Bond normal-to-shear stiffness ratio κ̄* = k̄n/k̄s \[-\].
+    pub stiffness_ratio: Real,
+    /// Radius multiplier λ̄: bond radius `λ̄ min(R1, R2)` (or `λ̄ R_ball`) \[-\].
+    pub radius_multiplier: Real,
+    /// Moment-contribution factor β̄ ∈ \[0, 1\].
+    pub moment_factor: Real,
+    /// Tensile strength σ̄c, cohesion c̄ and friction angle φ̄.
+    pub strength: BondStrength,
+}
+
 impl ParallelBondParams {
     /// Parameters from the bond radius `R̄` and the bond stiffnesses `k̄n`, `k̄s` \[Pa/m\].
     ///
@@ -177,77 +194,50 @@ impl ParallelBondParams {
         Ok(p)
     }
 
-    /// Deformability method for a ball–ball contact: `R̄ = λ̄ min(R1, R2)`,
-    /// `k̄n = Ē*/(R1 + R2)`, `k̄s = k̄n/κ̄*`.
+    /// Deformability method for a ball–ball contact of radii `r1`, `r2` whose linear part is
+    /// `linear`, with the bond properties `props`: `R̄ = λ̄ min(R1, R2)`, `k̄n = Ē*/(R1 + R2)`,
+    /// `k̄s = k̄n/κ̄*`.
     pub fn ball_ball(
         linear: LinearParams,
-        bond_modulus: Real,
-        bond_kratio: Real,
+        props: &ParallelBondProperties,
         r1: Real,
         r2: Real,
-        radius_multiplier: Real,
-        moment_factor: Real,
-        strength: BondStrength,
     ) -> Result<Self> {
         require_positive("parallel_bond.r1", r1)?;
         require_positive("parallel_bond.r2", r2)?;
-        Self::deformability(
-            linear,
-            bond_modulus,
-            bond_kratio,
-            r1 + r2,
-            radius_multiplier * r1.min(r2),
-            radius_multiplier,
-            moment_factor,
-            strength,
-        )
+        Self::deformability(linear, props, r1 + r2, props.radius_multiplier * r1.min(r2))
     }
 
-    /// Deformability method for a ball–wall contact: `R̄ = λ̄ R_ball`, `k̄n = Ē*/R_ball`,
+    /// Deformability method for a ball–wall contact of ball radius `r_ball` whose linear part is
+    /// `linear`, with the bond properties `props`: `R̄ = λ̄ R_ball`, `k̄n = Ē*/R_ball`,
     /// `k̄s = k̄n/κ̄*`.
     pub fn ball_wall(
         linear: LinearParams,
-        bond_modulus: Real,
-        bond_kratio: Real,
+        props: &ParallelBondProperties,
         r_ball: Real,
-        radius_multiplier: Real,
-        moment_factor: Real,
-        strength: BondStrength,
     ) -> Result<Self> {
         require_positive("parallel_bond.r_ball", r_ball)?;
-        Self::deformability(
-            linear,
-            bond_modulus,
-            bond_kratio,
-            r_ball,
-            radius_multiplier * r_ball,
-            radius_multiplier,
-            moment_factor,
-            strength,
-        )
+        Self::deformability(linear, props, r_ball, props.radius_multiplier * r_ball)
     }
 
+    /// `k̄n = Ē*/L`, `k̄s = k̄n/κ̄*` for the length `L`, with the bond radius `radius`.
     fn deformability(
         linear: LinearParams,
-        bond_modulus: Real,
-        bond_kratio: Real,
+        props: &ParallelBondProperties,
         length: Real,
         radius: Real,
-        radius_multiplier: Real,
-        moment_factor: Real,
-        strength: BondStrength,
     ) -> Result<Self> {
-        require_positive("parallel_bond.bond_modulus", bond_modulus)?;
-        require_positive("parallel_bond.bond_kratio", bond_kratio)?;
-        require_positive("parallel_bond.radius_multiplier", radius_multiplier)?;
-        let kn = bond_modulus / length;
+        require_positive("parallel_bond.bond_modulus", props.modulus_pa)?;
+        require_positive("parallel_bond.bond_kratio", props.stiffness_ratio)?;
+        require_positive("parallel_bond.radius_multiplier", props.radius_multiplier)?;
+        let kn = props.modulus_pa / length;
         Self::new(
             linear,
             radius,
             kn,
-            kn / bond_kratio,
-            moment_factor,
-            strength,
+            kn / props.stiffness_ratio,
+            props.moment_factor,
+            props.strength,
         )
     }
 
@@ -358,10 +348,11 @@ impl ParallelBondState {
 #[derive(Debug, Clone, Copy)]
 pub struct ParallelBond;
 
+/// The kernel behind [`ContactLaw`] (its one public name).
 impl ParallelBond {
     /// The force-displacement update of physics.md §2, steps 1–7 (see the module docs).
     #[inline]
-    pub fn update(
+    fn update(
         p: &ParallelBondParams,
         g: &ContactGeometry,
         k: &RelativeMotion,
@@ -422,7 +413,7 @@ impl ParallelBond {
 
     /// Time-step stiffness: the linear part plus `(k̄n Ā, k̄s Ā)` and `(k̄s J̄, k̄n Ī)` while bonded.
     #[inline]
-    pub fn timestep_stiffness(p: &ParallelBondParams, s: &ParallelBondState) -> TimestepStiffness {
+    fn timestep_stiffness(p: &ParallelBondParams, s: &ParallelBondState) -> TimestepStiffness {
         let mut ts = Linear::timestep_stiffness(&p.linear);
         if s.bond.is_bonded() {
             ts.kn += p.kn * p.area();
@@ -539,7 +530,19 @@ mod tests {
     }
 
     fn params(beta: Real, strength: BondStrength) -> ParallelBondParams {
-        ParallelBondParams::ball_ball(linear(), 40e9, 2.5, R1, R2, 1.0, beta, strength).unwrap()
+        ParallelBondParams::ball_ball(
+            linear(),
+            &ParallelBondProperties {
+                modulus_pa: 40e9,
+                stiffness_ratio: 2.5,
+                radius_multiplier: 1.0,
+                moment_factor: beta,
+                strength: strength,
+            },
+            R1,
+            R2,
+        )
+        .unwrap()
     }
 
     fn step(
@@ -597,8 +600,19 @@ mod tests {
 
     #[test]
     fn deformability_and_geometry() {
-        let p =
-            ParallelBondParams::ball_ball(linear(), 40e9, 2.5, R1, R2, 0.8, 0.3, strong()).unwrap();
+        let p = ParallelBondParams::ball_ball(
+            linear(),
+            &ParallelBondProperties {
+                modulus_pa: 40e9,
+                stiffness_ratio: 2.5,
+                radius_multiplier: 0.8,
+                moment_factor: 0.3,
+                strength: strong(),
+            },
+            R1,
+            R2,
+        )
+        .unwrap();
         assert_rel(p.radius, 0.8 * R1, 1e-15, "R̄");
         assert_rel(p.kn, 40e9 / (R1 + R2), 1e-15, "k̄n");
         assert_rel(p.ks, p.kn / 2.5, 1e-15, "k̄s");
@@ -611,7 +625,18 @@ mod tests {
         );
         assert_rel(p.polar_inertia(), 2.0 * p.inertia(), 1e-15, "J̄");
         assert_rel(p.bond_modulus(R1, R2), 40e9, 1e-15, "Ē");
-        let w = ParallelBondParams::ball_wall(linear(), 40e9, 2.5, R2, 1.0, 0.3, strong()).unwrap();
+        let w = ParallelBondParams::ball_wall(
+            linear(),
+            &ParallelBondProperties {
+                modulus_pa: 40e9,
+                stiffness_ratio: 2.5,
+                radius_multiplier: 1.0,
+                moment_factor: 0.3,
+                strength: strong(),
+            },
+            R2,
+        )
+        .unwrap();
         assert_rel(w.kn, 40e9 / R2, 1e-15, "k̄n wall");
         assert_rel(w.radius, R2, 1e-15, "R̄ wall");
     }
@@ -621,24 +646,28 @@ mod tests {
         let msg = |r: Result<ParallelBondParams>| r.unwrap_err().to_string();
         let m = msg(ParallelBondParams::ball_ball(
             linear(),
-            -1.0,
-            2.5,
+            &ParallelBondProperties {
+                modulus_pa: -1.0,
+                stiffness_ratio: 2.5,
+                radius_multiplier: 1.0,
+                moment_factor: 0.0,
+                strength: strong(),
+            },
             R1,
             R2,
-            1.0,
-            0.0,
-            strong(),
         ));
         assert!(m.contains("parallel_bond.bond_modulus"), "{m}");
         let m = msg(ParallelBondParams::ball_ball(
             linear(),
-            1.0,
-            2.5,
+            &ParallelBondProperties {
+                modulus_pa: 1.0,
+                stiffness_ratio: 2.5,
+                radius_multiplier: 1.0,
+                moment_factor: 1.5,
+                strength: strong(),
+            },
             R1,
             R2,
-            1.0,
-            1.5,
-            strong(),
         ));
         assert!(m.contains("parallel_bond.moment_factor"), "{m}");
         let m = msg(ParallelBondParams::new(

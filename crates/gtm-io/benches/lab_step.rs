@@ -107,16 +107,18 @@ fn csv_bonded() -> Simulation {
     let radius = sim.particles.radius.clone();
     sim.install_bonds(0.02 * mean_r, |c: &gtm_sim::BondCandidate| {
         let fj = FlatJointParams::ball_ball(
-            55e9,
-            1.6,
+            &gtm_contact::FlatJointProperties {
+                modulus_pa: 55e9,
+                stiffness_ratio: 1.6,
+                radius_multiplier: 1.0,
+                friction: 0.6,
+                strength: strength,
+                radial_elements: 1,
+                circumferential_elements: 1,
+                microstructure: Microstructure::Bonded,
+            },
             radius[c.i],
             radius[c.j],
-            1.0,
-            0.6,
-            strength,
-            1,
-            1,
-            Microstructure::Bonded,
         )?;
         Ok(Some((BondChoice::FlatJoint(fj), 0)))
     })

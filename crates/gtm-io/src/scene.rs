@@ -413,29 +413,33 @@ impl BondSpec {
                 radius_multiplier,
                 friction,
             } => BondChoice::FlatJoint(FlatJointParams::ball_ball(
-                self.bond_modulus_pa,
-                self.bond_stiffness_ratio,
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: self.bond_modulus_pa,
+                    stiffness_ratio: self.bond_stiffness_ratio,
+                    radius_multiplier: radius_multiplier,
+                    friction: friction,
+                    strength: strength()?,
+                    radial_elements: radial_elements,
+                    circumferential_elements: circumferential_elements,
+                    microstructure: Microstructure::Bonded,
+                },
                 ri,
                 rj,
-                radius_multiplier,
-                friction,
-                strength()?,
-                radial_elements,
-                circumferential_elements,
-                Microstructure::Bonded,
             )?),
             BondLawSpec::ParallelBond {
                 radius_multiplier,
                 moment_factor,
             } => BondChoice::ParallelBond(ParallelBondParams::ball_ball(
                 linear,
-                self.bond_modulus_pa,
-                self.bond_stiffness_ratio,
+                &gtm_contact::ParallelBondProperties {
+                    modulus_pa: self.bond_modulus_pa,
+                    stiffness_ratio: self.bond_stiffness_ratio,
+                    radius_multiplier: radius_multiplier,
+                    moment_factor: moment_factor,
+                    strength: strength()?,
+                },
                 ri,
                 rj,
-                radius_multiplier,
-                moment_factor,
-                strength()?,
             )?),
             BondLawSpec::ContactBond {
                 tensile_strength_n,
@@ -1293,11 +1297,8 @@ pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<BondCo
     }
     sim.install_bonds(widest, |c: &BondCandidate| {
         let [ri, rj] = c.radius;
-        let Some(k) = bond_rule_of(
-            &scene.bonds,
-            c.material[0] as usize,
-            c.material[1] as usize,
-        ) else {
+        let Some(k) = bond_rule_of(&scene.bonds, c.material[0] as usize, c.material[1] as usize)
+        else {
             return Ok(None);
         };
         let rule = &scene.bonds[k];
@@ -1716,6 +1717,47 @@ mod tests {
         };
         assert_eq!(gapped("MinRadiusRatio(ratio: 0.005)"), 5);
         assert_eq!(gapped("Absolute(gap_m: -2.0e-6)"), 0);
+    }
+
+    /// A `ContactBond` rule installs contact bonds with the strengths in newtons and the
+    /// contact's linear springs; the fields it does not use are refused, by name.
+    #[test]
+    fn contact_bonds_from_a_scene() {
+        let t = TempDir::new("scene_contact_bonds");
+        row_csv(t.path());
+        let csv = "Csv(path: \"row.csv\")";
+        let rule = "(materials: All, law: ContactBond(tensile_strength_n: 2.0, \
+                    shear_strength_n: 3.0))"
+            .to_string();
+        let text = bonded(csv, &[rule.clone()]);
+        let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
+        let cb = sim.contact_bonds();
+        assert_eq!(cb.len(), 5);
+        assert_eq!(sim.flat_joints().len() + sim.parallel_bonds().len(), 0);
+        assert!(sim.linear_contacts().is_empty());
+        let p = &cb.params[0];
+        assert_eq!((p.tensile_strength, p.shear_strength), (2.0, 3.0));
+        assert_eq!(p.crack_radius, 2.5e-4);
+        assert!(p.linear.kn > 0.0 && p.linear.friction > 0.0);
+        // The resolved scene (run.ron) builds the same bonds.
+        let r = parse_scene(&text, "b.ron").unwrap().resolved(t.path());
+        let back = ron::ser::to_string_pretty(&r, ron::ser::PrettyConfig::default()).unwrap();
+        let again = build_simulation(&parse_scene(&back, "run.ron").unwrap(), t.path()).unwrap();
+        assert_eq!(again.contact_bonds().pairs, cb.pairs);
+        // Errors name the field.
+        let msg = |rule: String| {
+            let text = bonded(csv, &[rule]);
+            match parse_scene(&text, "b.ron") {
+                Ok(s) => build_simulation(&s, t.path()).unwrap_err().to_string(),
+                Err(e) => e.to_string(),
+            }
+        };
+        let m = msg(rule.replace("shear_strength_n: 3.0", "shear_strength_n: 0.0"));
+        assert!(m.contains("bonds[0].law.shear_strength_n"), "{m}");
+        let m = msg(rule.replace("3.0))", "3.0), cohesion_pa: 1.0e6)"));
+        assert!(m.contains("bonds[0].cohesion_pa"), "{m}");
+        let m = msg(fj_rule("All", "1e6").replace("bond_modulus_pa: 1.0e8, ", ""));
+        assert!(m.contains("bonds[0].bond_modulus_pa"), "{m}");
     }
 
     #[test]

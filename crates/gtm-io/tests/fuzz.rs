@@ -215,20 +215,33 @@ fn bonded_checkpoint() -> Vec<u8> {
         let (ri, rj) = (radius[c.i], radius[c.j]);
         if (c.i + c.j) % 2 == 0 {
             let lin: LinearParams = c.linear;
-            ParallelBondParams::ball_ball(lin, 20e9, 1.5, ri, rj, 1.0, 0.5, strength)
-                .map(|p| Some((BondChoice::ParallelBond(p), 1)))
-        } else {
-            FlatJointParams::ball_ball(
-                20e9,
-                1.5,
+            ParallelBondParams::ball_ball(
+                lin,
+                &gtm_contact::ParallelBondProperties {
+                    modulus_pa: 20e9,
+                    stiffness_ratio: 1.5,
+                    radius_multiplier: 1.0,
+                    moment_factor: 0.5,
+                    strength: strength,
+                },
                 ri,
                 rj,
-                1.0,
-                0.5,
-                strength,
-                2,
-                3,
-                Microstructure::Bonded,
+            )
+            .map(|p| Some((BondChoice::ParallelBond(p), 1)))
+        } else {
+            FlatJointParams::ball_ball(
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: 20e9,
+                    stiffness_ratio: 1.5,
+                    radius_multiplier: 1.0,
+                    friction: 0.5,
+                    strength: strength,
+                    radial_elements: 2,
+                    circumferential_elements: 3,
+                    microstructure: Microstructure::Bonded,
+                },
+                ri,
+                rj,
             )
             .map(|p| Some((BondChoice::FlatJoint(p), 2)))
         }

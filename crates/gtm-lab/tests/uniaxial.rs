@@ -498,24 +498,37 @@ fn mixed_cylinder() -> Simulation {
         let (r1, r2) = (radius[c.i], radius[c.j]);
         let fj = |nr, nal| {
             FlatJointParams::ball_ball(
-                20e9,
-                1.5,
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: 20e9,
+                    stiffness_ratio: 1.5,
+                    radius_multiplier: 1.0,
+                    friction: 0.5,
+                    strength: strength,
+                    radial_elements: nr,
+                    circumferential_elements: nal,
+                    microstructure: Microstructure::Bonded,
+                },
                 r1,
                 r2,
-                1.0,
-                0.5,
-                strength,
-                nr,
-                nal,
-                Microstructure::Bonded,
             )
             .map(BondChoice::FlatJoint)
         };
         // A parallel bond's linear part would carry the packing's overlap at once (a flat
         // joint starts stress-free): parallel bonds go on the pairs that do not overlap.
         let choice = if c.gap >= 0.0 {
-            ParallelBondParams::ball_ball(c.linear, 20e9, 1.5, r1, r2, 1.0, 1.0, strength)
-                .map(BondChoice::ParallelBond)
+            ParallelBondParams::ball_ball(
+                c.linear,
+                &gtm_contact::ParallelBondProperties {
+                    modulus_pa: 20e9,
+                    stiffness_ratio: 1.5,
+                    radius_multiplier: 1.0,
+                    moment_factor: 1.0,
+                    strength: strength,
+                },
+                r1,
+                r2,
+            )
+            .map(BondChoice::ParallelBond)
         } else if (c.i + c.j) % 2 == 0 {
             fj(1, 3)
         } else {

@@ -57,23 +57,36 @@ fn bonded(with_fj: bool) -> Simulation {
         let choice = if with_fj {
             BondChoice::FlatJoint(
                 FlatJointParams::ball_ball(
-                    55e9,
-                    1.6,
+                    &gtm_contact::FlatJointProperties {
+                        modulus_pa: 55e9,
+                        stiffness_ratio: 1.6,
+                        radius_multiplier: 1.0,
+                        friction: 0.6,
+                        strength: strength(),
+                        radial_elements: 1,
+                        circumferential_elements: 3,
+                        microstructure: Microstructure::Bonded,
+                    },
                     r1,
                     r2,
-                    1.0,
-                    0.6,
-                    strength(),
-                    1,
-                    3,
-                    Microstructure::Bonded,
                 )
                 .unwrap(),
             )
         } else {
             BondChoice::ParallelBond(
-                ParallelBondParams::ball_ball(c.linear, 50e9, 2.0, r1, r2, 1.0, 0.0, strength())
-                    .unwrap(),
+                ParallelBondParams::ball_ball(
+                    c.linear,
+                    &gtm_contact::ParallelBondProperties {
+                        modulus_pa: 50e9,
+                        stiffness_ratio: 2.0,
+                        radius_multiplier: 1.0,
+                        moment_factor: 0.0,
+                        strength: strength(),
+                    },
+                    r1,
+                    r2,
+                )
+                .unwrap(),
             )
         };
         Ok(Some((choice, 0)))

@@ -59,16 +59,18 @@ fn main() {
             let fj = |nal| {
                 BondChoice::FlatJoint(
                     FlatJointParams::ball_ball(
-                        55e9,
-                        1.6,
+                        &gtm_contact::FlatJointProperties {
+                            modulus_pa: 55e9,
+                            stiffness_ratio: 1.6,
+                            radius_multiplier: 1.0,
+                            friction: 0.6,
+                            strength: strength,
+                            radial_elements: 1,
+                            circumferential_elements: nal,
+                            microstructure: Microstructure::Bonded,
+                        },
                         r1,
                         r2,
-                        1.0,
-                        0.6,
-                        strength,
-                        1,
-                        nal,
-                        Microstructure::Bonded,
                     )
                     .unwrap(),
                 )
@@ -76,8 +78,19 @@ fn main() {
             let choice = match bond.as_str() {
                 "fj1x1" => fj(1),
                 "pb" => BondChoice::ParallelBond(
-                    ParallelBondParams::ball_ball(c.linear, 50e9, 2.0, r1, r2, 1.0, 0.0, strength)
-                        .unwrap(),
+                    ParallelBondParams::ball_ball(
+                        c.linear,
+                        &gtm_contact::ParallelBondProperties {
+                            modulus_pa: 50e9,
+                            stiffness_ratio: 2.0,
+                            radius_multiplier: 1.0,
+                            moment_factor: 0.0,
+                            strength: strength,
+                        },
+                        r1,
+                        r2,
+                    )
+                    .unwrap(),
                 ),
                 _ => fj(3),
             };

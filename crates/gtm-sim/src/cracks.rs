@@ -42,4 +42,3 @@ pub struct CrackRecord {
     /// stores, plus the half-step work of the force jump: docs/energy.md).
     pub energy_j: Real,
 }
-

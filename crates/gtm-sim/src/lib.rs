@@ -19,8 +19,8 @@ pub use cracks::{BondLaw, BreakCounts, CrackRecord};
 pub use energy::EnergyLedger;
 /// The reference relaxed packing (re-exported from `gtm-geom`).
 pub use gtm_geom::samples;
-pub use scatter::StrengthScatter;
 pub use laws::{BondCounts, MemoryUse, StoredBond};
+pub use scatter::StrengthScatter;
 pub use sim::{
     BondCandidate, BondChoice, BondRule, Sample, SimSettings, Simulation, WallSample, SIM_MAGIC,
 };

@@ -41,11 +41,11 @@ pub mod step;
 pub mod timestep;
 pub mod walls;
 
+pub use crate::laws::BondChoice;
 pub use bonding::{BondCandidate, BondRule};
 pub use restore::SIM_MAGIC;
 pub use settings::SimSettings;
 pub use step::{Sample, WallSample, ENERGY_WATCH_INTERVAL, ENERGY_WATCH_LIMIT};
-pub use crate::laws::BondChoice;
 
 /// Shared scratch space rebuilt from the persistent state (not checkpointed).
 #[derive(Debug, Clone, Default)]
@@ -296,16 +296,18 @@ mod tests {
         let s = BondStrength::new(1e6, 1e6, 0.5).unwrap();
         sim.install_bonds(0.0, |_: &BondCandidate| {
             let fj = FlatJointParams::ball_ball(
-                50e9,
-                2.0,
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: 50e9,
+                    stiffness_ratio: 2.0,
+                    radius_multiplier: 1.0,
+                    friction: 0.5,
+                    strength: s,
+                    radial_elements: nr,
+                    circumferential_elements: nal,
+                    microstructure: Microstructure::Bonded,
+                },
                 1e-3,
                 1e-3,
-                1.0,
-                0.5,
-                s,
-                nr,
-                nal,
-                Microstructure::Bonded,
             )
             .unwrap();
             Ok(Some((BondChoice::FlatJoint(fj), 0)))

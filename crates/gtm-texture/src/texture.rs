@@ -418,16 +418,18 @@ pub fn bond_for(
         let c = &classes[mi as usize];
         let p = &c.params;
         let fj = FlatJointParams::ball_ball(
-            p.bond_modulus,
-            p.bond_kratio,
+            &gtm_contact::FlatJointProperties {
+                modulus_pa: p.bond_modulus,
+                stiffness_ratio: p.bond_kratio,
+                radius_multiplier: layout.flat_joint_radius_multiplier,
+                friction: p.friction,
+                strength: BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
+                radial_elements: layout.flat_joint_nr as u16,
+                circumferential_elements: layout.flat_joint_nalpha as u16,
+                microstructure: Microstructure::Bonded,
+            },
             ri,
             rj,
-            layout.flat_joint_radius_multiplier,
-            p.friction,
-            BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
-            layout.flat_joint_nr as u16,
-            layout.flat_joint_nalpha as u16,
-            Microstructure::Bonded,
         )?;
         Ok((gtm_sim::BondChoice::FlatJoint(fj), c.tag))
     } else {
@@ -444,13 +446,15 @@ pub fn bond_for(
         let lin = LinearParams::ball_ball(&cm, ri, rj, massi, massj);
         let pb = ParallelBondParams::ball_ball(
             lin,
-            p.bond_modulus,
-            p.bond_kratio,
+            &gtm_contact::ParallelBondProperties {
+                modulus_pa: p.bond_modulus,
+                stiffness_ratio: p.bond_kratio,
+                radius_multiplier: layout.parallel_bond_radius_multiplier,
+                moment_factor: 0.0,
+                strength: BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
+            },
             ri,
             rj,
-            layout.parallel_bond_radius_multiplier,
-            0.0,
-            BondStrength::new(p.tensile_strength, p.cohesion, p.friction_angle)?,
         )?;
         Ok((gtm_sim::BondChoice::ParallelBond(pb), tag))
     }

@@ -3,7 +3,10 @@
 
 use super::Simulation;
 use crate::bucket::Bucket;
-use crate::laws::{BondBuckets, BondChoice, BondCounts, BondLaw, BondVisitor, BondVisitorMut, PendingBonds, StoredBond};
+use crate::laws::{
+    BondBuckets, BondChoice, BondCounts, BondLaw, BondVisitor, BondVisitorMut, PendingBonds,
+    StoredBond,
+};
 use gtm_contact::{BondStrength, FlatJointParams, LinearParams, LinearState, ScatteredStrengths};
 use gtm_core::contact::{ContactFrame, StoredFrame};
 use gtm_core::error::require_range;
@@ -80,7 +83,11 @@ impl BondVisitor for Intact {
 impl BondBuckets {
     /// The sorted keys of every bonded pair.
     pub(crate) fn sorted_keys(&self) -> Vec<[u32; 2]> {
-        let mut keys: Vec<[u32; 2]> = self.pairs().iter().flat_map(|p| p.iter().copied()).collect();
+        let mut keys: Vec<[u32; 2]> = self
+            .pairs()
+            .iter()
+            .flat_map(|p| p.iter().copied())
+            .collect();
         keys.sort_unstable();
         keys
     }
@@ -173,16 +180,18 @@ impl Simulation {
     ) -> Result<usize> {
         let counts = self.install_bonds(installation_gap, |c: &BondCandidate| {
             let p = FlatJointParams::ball_ball(
-                modulus_pa,
-                stiffness_ratio,
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: modulus_pa,
+                    stiffness_ratio: stiffness_ratio,
+                    radius_multiplier: 1.0,
+                    friction: friction,
+                    strength: strength,
+                    radial_elements: 1,
+                    circumferential_elements: 3,
+                    microstructure: gtm_contact::Microstructure::Bonded,
+                },
                 c.radius[0],
                 c.radius[1],
-                1.0,
-                friction,
-                strength,
-                1,
-                3,
-                gtm_contact::Microstructure::Bonded,
             )?;
             Ok(Some((BondChoice::FlatJoint(p), 0)))
         })?;
@@ -228,3 +237,153 @@ impl Simulation {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::SimSettings;
+    use gtm_contact::ContactBondParams;
+    use gtm_core::contact::BreakMode;
+    use gtm_core::material::Material;
+    use gtm_core::particles::{Motion, ParticleStore};
+    use gtm_core::Vec3;
+
+    const R: Real = 1e-3;
+
+    /// Three spheres along x, 1 nm apart.
+    fn chain3() -> Simulation {
+        let mut p = ParticleStore::new();
+        for i in 0..3 {
+            p.push(
+                Vec3::new(i as Real * (2.0 * R + 1e-9), 0.0, 0.0),
+                R,
+                2650.0,
+                0,
+            )
+            .unwrap();
+        }
+        let mat = Material {
+            name: "m".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: 1e9,
+            stiffness_ratio: 2.0,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        let settings = SimSettings {
+            record_cracks: true,
+            ..Default::default()
+        };
+        Simulation::new(p, vec![mat], vec![], settings).unwrap()
+    }
+
+    /// Contact bonds installed by a rule (from the candidate's radii and linear part) carry
+    /// tension `k_n δ` until the tensile strength; the pulled pair breaks in tension, the other
+    /// stays intact, and the crack log, the break counts and the intact bonds say so.
+    #[test]
+    fn contact_bonds_from_a_rule_break_one_pulled_pair() {
+        let fc = 0.05; // N
+        let mut sim = chain3();
+        let installed = sim
+            .install_bonds(1e-8, |c: &BondCandidate| {
+                let [ri, rj] = c.radius;
+                let p = ContactBondParams::ball_ball(c.linear, ri, rj, fc, 10.0 * fc)?;
+                Ok(Some((BondChoice::ContactBond(p), 5)))
+            })
+            .unwrap();
+        assert_eq!(installed.contact_bond, 2);
+        assert_eq!(installed.total(), 2);
+        assert_eq!(sim.intact_bonds().contact_bond, 2);
+        assert!(
+            sim.linear_contacts().is_empty(),
+            "bonded pairs leave the frictional bucket"
+        );
+        // Hold particles 0 and 1, pull particle 2 along +x.
+        sim.particles.motion = vec![Motion::Prescribed; 3];
+        sim.particles.vel[2] = Vec3::new(1e-3, 0.0, 0.0);
+        let off = sim.output_offsets()[4];
+        let kn = sim.contact_bonds().params[1].linear.kn;
+        let mut max_tension: Real = 0.0;
+        let g_r = sim.contact_bonds().state[1].reference_gap;
+        assert!(
+            (g_r - 1e-9).abs() < 1e-15,
+            "stress-free across the installation gap"
+        );
+        for _ in 0..100_000 {
+            // The force pass sees the positions at the start of the step.
+            let gap = (sim.particles.pos[2] - sim.particles.pos[1]).length() - 2.0 * R;
+            sim.step().unwrap();
+            if sim.breaks.total() > 0 {
+                break;
+            }
+            let o = sim.contact_outputs()[off + 1];
+            // Tension k_n (g − g_r): the force on piece 2 points back along −n.
+            let want = kn * (gap - g_r);
+            assert!((-o.normal_force - want).abs() <= 1e-9 * want + 1e-15);
+            max_tension = max_tension.max(-o.normal_force);
+        }
+        assert!(max_tension > 0.9 * fc && max_tension < fc, "{max_tension}");
+        assert_eq!(sim.breaks.contact_bond_tension, 1);
+        assert_eq!(sim.breaks.total(), 1);
+        let c = sim.cracks[0];
+        assert_eq!(
+            (c.law, c.mode, c.particles, c.tag),
+            (BondLaw::ContactBond, BreakMode::Tension, [1, 2], 5)
+        );
+        assert_eq!(sim.intact_bonds().contact_bond, 1);
+        assert_eq!(
+            sim.intact_bonded_pairs(),
+            vec![(BondLaw::ContactBond, [0, 1])]
+        );
+        assert_eq!(
+            sim.bond_counts().contact_bond,
+            2,
+            "a broken bond stays in its bucket"
+        );
+        // Broken and apart: no tension any more.
+        sim.run(10).unwrap();
+        assert_eq!(sim.contact_outputs()[off + 1].force, Vec3::ZERO);
+    }
+
+    /// An error of the rule stops the installation: nothing is installed and the error is
+    /// returned.
+    #[test]
+    fn a_rule_error_installs_nothing() {
+        let mut sim = chain3();
+        let e = sim
+            .install_bonds(1e-8, |c: &BondCandidate| {
+                let p = ContactBondParams::ball_ball(c.linear, R, R, -1.0, 1.0)?;
+                Ok(Some((BondChoice::ContactBond(p), 0)))
+            })
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("contact_bond.tensile_strength"),
+            "{e}"
+        );
+        assert_eq!(sim.bond_counts().total(), 0);
+    }
+
+    /// The strength callback sees every bond with its law, in bucket order.
+    #[test]
+    fn bond_strengths_are_visited_per_law() {
+        let mut sim = chain3();
+        sim.install_bonds(1e-8, |c: &BondCandidate| {
+            let p = ContactBondParams::ball_ball(c.linear, R, R, 1.0, 2.0)?;
+            Ok(Some((BondChoice::ContactBond(p), 0)))
+        })
+        .unwrap();
+        let mut seen = Vec::new();
+        sim.for_each_bond_strength(|law, c, s| {
+            seen.push((law, c, *s.tensile, *s.shear));
+            *s.tensile *= 3.0;
+        });
+        assert_eq!(
+            seen,
+            vec![
+                (BondLaw::ContactBond, 0, 1.0, 2.0),
+                (BondLaw::ContactBond, 1, 1.0, 2.0)
+            ]
+        );
+        assert_eq!(sim.contact_bonds().params[0].tensile_strength, 3.0);
+    }
+}

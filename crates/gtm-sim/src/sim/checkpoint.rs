@@ -42,5 +42,4 @@ impl Simulation {
         sim.restore_derived()?;
         Ok(sim)
     }
-
 }

@@ -4,7 +4,9 @@
 
 use super::contacts::gather;
 use super::Simulation;
-use crate::bucket::{force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ChunkSums, ContactOut, TaggedBreak};
+use crate::bucket::{
+    force_pass, Balls, BallsAndWalls, Bucket, BucketSums, ChunkSums, ContactOut, TaggedBreak,
+};
 use crate::cracks::CrackRecord;
 use crate::laws::{BondVisitorMut, BreakCounts, StoredBond};
 use crate::wall::update_areas;
@@ -252,8 +254,9 @@ impl Simulation {
                 let ww = -dt * pw;
                 w.work += ww;
                 wall_work += ww;
-                wall_corr +=
-                    0.5 * dt * (w.force.dot(w.velocity) + super::walls::radial_power(w, w.radial_velocity));
+                wall_corr += 0.5
+                    * dt
+                    * (w.force.dot(w.velocity) + super::walls::radial_power(w, w.radial_velocity));
             }
             let led = &mut self.energy;
             led.kinetic = e.kinetic;
@@ -364,7 +367,6 @@ impl Simulation {
                 .collect(),
         }
     }
-
 }
 
 fn add_sums(a: BucketSums, b: BucketSums) -> BucketSums {
@@ -376,4 +378,3 @@ fn add_sums(a: BucketSums, b: BucketSums) -> BucketSums {
         active: a.active + b.active,
     }
 }
-

@@ -128,5 +128,4 @@ impl Simulation {
         self.scratch.inv_inertia = p.inertia.iter().map(|m| 1.0 / m).collect();
         Ok(())
     }
-
 }

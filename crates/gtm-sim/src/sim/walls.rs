@@ -59,7 +59,6 @@ impl Simulation {
             }
         }
     }
-
 }
 
 /// Power of a cylinder wall's radial motion at the radial rate `rate` \[W\] (0 for a plane).
@@ -91,4 +90,3 @@ pub(super) fn wall_moved(a: &WallShape, b: &WallShape) -> Real {
         _ => Real::INFINITY,
     }
 }
-
