@@ -256,26 +256,11 @@ impl BondedLaw for ContactBond {
 mod tests {
     use super::*;
     use crate::conformance::{check_all, PairHistory};
-    use gtm_core::contact::ContactFrame;
+    use crate::parallel_bond::tests::{frame, geom};
 
     const R1: Real = 1e-3;
     const R2: Real = 1.3e-3;
     const DT: Real = 1e-7;
-
-    /// An oblique frame so that global components mix all local ones.
-    fn frame() -> ContactFrame {
-        let mut f = ContactFrame::from_normal(Vec3::new(0.3, -0.5, 0.8).normalize());
-        f.update(f.n, 0.7);
-        f
-    }
-
-    fn geom(gap: Real) -> ContactGeometry {
-        ContactGeometry {
-            gap,
-            point: Vec3::ZERO,
-            frame: frame(),
-        }
-    }
 
     fn linear() -> LinearParams {
         LinearParams::new(2e6, 1e6, 0.5, 0.0, 0.0, 1e-5)

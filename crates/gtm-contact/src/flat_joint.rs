@@ -743,61 +743,33 @@ impl FlatJointParams {
     /// Deformability method for a ball–ball contact of radii `r1`, `r2` with the properties
     /// `props`: `R̄ = λ min(R1, R2)`, `k_n = E*/(R1 + R2)`, `k_s = k_n/κ*`.
     pub fn ball_ball(props: &FlatJointProperties, r1: Real, r2: Real) -> Result<Self> {
-        let FlatJointProperties {
-            modulus_pa: modulus,
-            stiffness_ratio: kratio,
-            radius_multiplier,
-            friction,
-            strength,
-            radial_elements: nr,
-            circumferential_elements: nal,
-            microstructure,
-        } = *props;
         require_positive("flat_joint.r1", r1)?;
         require_positive("flat_joint.r2", r2)?;
-        require_positive("flat_joint.modulus", modulus)?;
-        require_positive("flat_joint.kratio", kratio)?;
-        require_positive("flat_joint.radius_multiplier", radius_multiplier)?;
-        let kn = modulus / (r1 + r2);
-        Self::new(
-            kn,
-            kn / kratio,
-            friction,
-            strength,
-            radius_multiplier * r1.min(r2),
-            nr,
-            nal,
-            microstructure,
-        )
+        Self::deformability(props, r1 + r2, r1.min(r2))
     }
 
     /// Deformability method for a ball–wall contact of ball radius `r_ball` with the properties
     /// `props`: `R̄ = λ R_ball`, `k_n = E*/R_ball`, `k_s = k_n/κ*`.
     pub fn ball_wall(props: &FlatJointProperties, r_ball: Real) -> Result<Self> {
-        let FlatJointProperties {
-            modulus_pa: modulus,
-            stiffness_ratio: kratio,
-            radius_multiplier,
-            friction,
-            strength,
-            radial_elements: nr,
-            circumferential_elements: nal,
-            microstructure,
-        } = *props;
         require_positive("flat_joint.r_ball", r_ball)?;
-        require_positive("flat_joint.modulus", modulus)?;
-        require_positive("flat_joint.kratio", kratio)?;
-        require_positive("flat_joint.radius_multiplier", radius_multiplier)?;
-        let kn = modulus / r_ball;
+        Self::deformability(props, r_ball, r_ball)
+    }
+
+    /// `k_n = E*/L`, `k_s = k_n/κ*` for the length `L`; interface radius `λ r`.
+    fn deformability(props: &FlatJointProperties, length: Real, r: Real) -> Result<Self> {
+        require_positive("flat_joint.modulus", props.modulus_pa)?;
+        require_positive("flat_joint.kratio", props.stiffness_ratio)?;
+        require_positive("flat_joint.radius_multiplier", props.radius_multiplier)?;
+        let kn = props.modulus_pa / length;
         Self::new(
             kn,
-            kn / kratio,
-            friction,
-            strength,
-            radius_multiplier * r_ball,
-            nr,
-            nal,
-            microstructure,
+            kn / props.stiffness_ratio,
+            props.friction,
+            props.strength,
+            props.radius_multiplier * r,
+            props.radial_elements,
+            props.circumferential_elements,
+            props.microstructure,
         )
     }
 
@@ -1450,7 +1422,7 @@ mod tests {
                 stiffness_ratio: 2.0,
                 radius_multiplier: 1.0,
                 friction: 0.6,
-                strength: strength,
+                strength,
                 radial_elements: nr,
                 circumferential_elements: nal,
                 microstructure: m,

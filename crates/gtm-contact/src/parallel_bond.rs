@@ -481,7 +481,7 @@ impl crate::bonded::BondedLaw for ParallelBond {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use gtm_core::contact::ContactFrame;
     use gtm_core::Vec3;
@@ -507,13 +507,13 @@ mod tests {
     }
 
     /// An oblique frame so that global components mix all local ones.
-    fn frame() -> ContactFrame {
+    pub(crate) fn frame() -> ContactFrame {
         let mut f = ContactFrame::from_normal(Vec3::new(0.3, -0.5, 0.8).normalize());
         f.update(f.n, 0.7);
         f
     }
 
-    fn geom(gap: Real) -> ContactGeometry {
+    pub(crate) fn geom(gap: Real) -> ContactGeometry {
         ContactGeometry {
             gap,
             point: Vec3::ZERO,
@@ -537,7 +537,7 @@ mod tests {
                 stiffness_ratio: 2.5,
                 radius_multiplier: 1.0,
                 moment_factor: beta,
-                strength: strength,
+                strength,
             },
             R1,
             R2,

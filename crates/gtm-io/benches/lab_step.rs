@@ -112,7 +112,7 @@ fn csv_bonded() -> Simulation {
                 stiffness_ratio: 1.6,
                 radius_multiplier: 1.0,
                 friction: 0.6,
-                strength: strength,
+                strength,
                 radial_elements: 1,
                 circumferential_elements: 1,
                 microstructure: Microstructure::Bonded,

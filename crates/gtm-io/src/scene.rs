@@ -86,7 +86,6 @@ use gtm_core::error::{require_finite, require_non_negative, require_positive};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_geom::neighbour::BroadPhaseKind;
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::packing::random_box_packing;
@@ -416,11 +415,11 @@ impl BondSpec {
                 &gtm_contact::FlatJointProperties {
                     modulus_pa: self.bond_modulus_pa,
                     stiffness_ratio: self.bond_stiffness_ratio,
-                    radius_multiplier: radius_multiplier,
-                    friction: friction,
+                    radius_multiplier,
+                    friction,
                     strength: strength()?,
-                    radial_elements: radial_elements,
-                    circumferential_elements: circumferential_elements,
+                    radial_elements,
+                    circumferential_elements,
                     microstructure: Microstructure::Bonded,
                 },
                 ri,
@@ -434,8 +433,8 @@ impl BondSpec {
                 &gtm_contact::ParallelBondProperties {
                     modulus_pa: self.bond_modulus_pa,
                     stiffness_ratio: self.bond_stiffness_ratio,
-                    radius_multiplier: radius_multiplier,
-                    moment_factor: moment_factor,
+                    radius_multiplier,
+                    moment_factor,
                     strength: strength()?,
                 },
                 ri,
@@ -666,9 +665,10 @@ pub struct RunSpec {
     /// this relative tolerance of its target, `|σ − σ_target| ≤ tol · σ_target` \[-\].
     #[serde(default)]
     pub stop_requires_servo_within: Option<Real>,
-    /// Simulation settings (time step, damping, gravity, neighbour search, energy tracking).
+    /// Simulation settings (time step, damping, gravity, neighbour search, energy tracking),
+    /// [`SimSettings`] itself: every field may be left out.
     #[serde(default)]
-    pub settings: Settings,
+    pub settings: SimSettings,
     /// Steps between rows of `history.csv` (and checks of the stop rule), ≥ 1 (default 100).
     #[serde(default = "default_history_interval")]
     pub history_interval_steps: u64,
@@ -682,103 +682,6 @@ pub struct RunSpec {
 
 fn default_history_interval() -> u64 {
     100
-}
-
-/// Simulation settings as written in a scene; every field may be left out (the defaults are
-/// those of [`SimSettings::default`]). Converted with [`Settings::to_sim`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Settings {
-    /// Safety factor f on the critical time step (`Δt = f Δt_crit`), 0 < f ≤ 1 \[-\] (default 0.5).
-    pub timestep_factor: Real,
-    /// Fixed time step \[s\] instead of `f Δt_crit` (checked against the stable limit).
-    pub fixed_timestep_s: Option<Real>,
-    /// Run even when the time step exceeds the stable estimate (for stability studies).
-    pub allow_above_stable_limit: bool,
-    /// Local damping coefficient α, 0 ≤ α ≤ 0.99 \[-\] (default 0; 0.7 for quasi-static packing).
-    pub local_damping: Real,
-    /// Gravitational acceleration \[m/s²\] (default zero).
-    pub gravity_m_s2: Vec3,
-    /// Verlet skin of the neighbour list \[m\]; `None`: 10 % of the mean radius.
-    pub skin_m: Option<Real>,
-    /// Broad phase of the neighbour search: `ParryBvh` (default) or `CellGrid`.
-    pub broad_phase: BroadPhaseKind,
-    /// Track the energy terms (adds energy columns to `history.csv` and `summary.json`).
-    pub track_energy: bool,
-    /// Density scaling (quasi-static packing only: time loses its meaning).
-    pub density_scaling: bool,
-    /// Keep a record of every bond and flat-joint element break (the crack log).
-    pub record_cracks: bool,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Settings::from_sim(&SimSettings::default())
-    }
-}
-
-impl Settings {
-    /// The scene form of `s`.
-    pub fn from_sim(s: &SimSettings) -> Self {
-        // Not exhaustive on purpose (gtm-sim may gain settings first); the test
-        // `settings_mirror_every_sim_setting` fails, naming the field, when one is missing here.
-        let SimSettings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-            ..
-        } = s.clone();
-        Settings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-        }
-    }
-
-    /// The simulation settings.
-    // The struct update fills settings that gtm-sim adds before this mirror knows them.
-    #[allow(clippy::needless_update)]
-    pub fn to_sim(&self) -> SimSettings {
-        let Settings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-        } = self.clone();
-        SimSettings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-            ..SimSettings::default()
-        }
-    }
 }
 
 /// Read and validate a scene file.
@@ -1100,7 +1003,7 @@ impl Scene {
                 ));
             }
         }
-        r.settings.to_sim().validate("run.settings")?;
+        r.settings.validate("run.settings")?;
         if r.history_interval_steps == 0 {
             return Err(GtmError::invalid(
                 "run.history_interval_steps",
@@ -1224,7 +1127,7 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         store,
         scene.materials.clone(),
         walls,
-        scene.run.settings.to_sim(),
+        scene.run.settings.clone(),
     )?;
     install_scene_bonds(scene, &mut sim)?;
     // A servo needs the stress it controls, and a moving wall (a loading platen) is there to
@@ -1416,9 +1319,9 @@ mod tests {
     }
 
     #[test]
-    fn settings_mirror_every_sim_setting() {
-        // Every field of SimSettings must be settable from a scene: its RON must parse as
-        // `Settings` (deny_unknown_fields names a missing field) and convert back unchanged.
+    fn sim_settings_are_read_from_a_scene_directly() {
+        // A scene's `run.settings` is `SimSettings`: written out and read back unchanged, every
+        // field optional.
         let sim = SimSettings {
             timestep_factor: 0.25,
             fixed_timestep_s: Some(1e-7),
@@ -1427,10 +1330,13 @@ mod tests {
             ..SimSettings::default()
         };
         let text = ron::to_string(&sim).unwrap();
-        let s: Settings = ron::from_str(&text)
-            .unwrap_or_else(|e| panic!("scene Settings lacks a SimSettings field: {e}\n{text}"));
-        assert_eq!(s.to_sim(), sim);
-        assert_eq!(Settings::from_sim(&sim), s);
+        let s: SimSettings = ron::from_str(&text).unwrap();
+        assert_eq!(s, sim);
+        let empty: SimSettings = ron::from_str("()").unwrap();
+        assert_eq!(empty, SimSettings::default());
+        let s = parse_scene(&with_settings(", record_cracks: true"), "s.ron").unwrap();
+        assert!(s.run.settings.record_cracks);
+        assert_eq!(s.run.settings.local_damping, 0.7);
     }
 
     #[test]
@@ -1729,7 +1635,7 @@ mod tests {
         let rule = "(materials: All, law: ContactBond(tensile_strength_n: 2.0, \
                     shear_strength_n: 3.0))"
             .to_string();
-        let text = bonded(csv, &[rule.clone()]);
+        let text = bonded(csv, std::slice::from_ref(&rule));
         let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
         let cb = sim.contact_bonds();
         assert_eq!(cb.len(), 5);

@@ -48,7 +48,8 @@ pub struct BucketSums {
 }
 
 impl BucketSums {
-    fn add(mut self, o: BucketSums) -> BucketSums {
+    /// The sums of two passes, field by field (`self + o`).
+    pub(crate) fn add(mut self, o: BucketSums) -> BucketSums {
         self.slip += o.slip;
         self.dashpot += o.dashpot;
         self.bond_break += o.bond_break;

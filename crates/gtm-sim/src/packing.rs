@@ -143,7 +143,59 @@ pub fn random_box_packing(
         }
     }
 
-    // Uniform grid, cell edge >= the largest diameter, capped in total size.
+    // Insert the largest spheres first (ties in index order): fewer rejections near the end.
+    let mut order: Vec<usize> = (0..count).collect();
+    order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
+    let pos = insert_without_overlap(&radii, &order, min, max, MAX_ATTEMPTS_PER_SPHERE, |r| {
+        let lo = min + Vec3::splat(r);
+        let hi = max - Vec3::splat(r);
+        Vec3::new(
+            rng.random_range(lo.x..=hi.x),
+            rng.random_range(lo.y..=hi.y),
+            rng.random_range(lo.z..=hi.z),
+        )
+    })
+    .map_err(|k| {
+        let r = radii[order[k]];
+        let frac = radii
+            .iter()
+            .map(|r| 4.0 / 3.0 * PI * r.powi(3))
+            .sum::<Real>()
+            / v_box;
+        GtmError::invalid(
+            "particles.initial_solid_fraction",
+            solid_fraction,
+            format!(
+                "could not place sphere {} of {count} (radius {r:e} m) without overlap after {MAX_ATTEMPTS_PER_SPHERE} random tries: \
+                 the cloud is too dense for random insertion (its spheres fill {frac:.3} of the box); lower the solid fraction (0.3 is safe) or the count",
+                k + 1
+            ),
+        )
+    })?;
+    Ok(pos.into_iter().zip(radii).collect())
+}
+
+/// Random sequential insertion: the spheres of radii `radii`, taken in the order `order`, each
+/// at the first of up to `max_attempts` positions drawn by `sample(r)` where it overlaps no
+/// sphere placed before (`|x − x_j| < r + r_j` rejects). Returns the centres, indexed like
+/// `radii`, or the position in `order` of the first sphere that could not be placed.
+///
+/// Overlaps are tested against the spheres in the 27 cells around the candidate of a uniform
+/// grid over the box `[lo, hi]` (cell edge the largest diameter, grown by 1.5× until the grid
+/// has at most 4·10⁶ cells): every sample must lie in the box. The grid decides nothing (every
+/// sphere that can overlap lies in those cells), so the result depends only on the radii, the
+/// order and the samples: the random numbers are drawn by `sample` alone, in insertion order.
+/// Used by [`random_box_packing`] and by the specimen genesis (`gtm-texture`).
+pub fn insert_without_overlap(
+    radii: &[Real],
+    order: &[usize],
+    lo: Vec3,
+    hi: Vec3,
+    max_attempts: u32,
+    mut sample: impl FnMut(Real) -> Vec3,
+) -> std::result::Result<Vec<Vec3>, usize> {
+    let r_max = radii.iter().copied().fold(0.0, Real::max);
+    let extent = hi - lo;
     let mut cell = 2.0 * r_max;
     let dims = |cell: Real| {
         extent
@@ -157,26 +209,15 @@ pub fn random_box_packing(
     let d = dims(cell);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); d[0] * d[1] * d[2]];
     let cell_of = |x: Vec3| -> [usize; 3] {
-        let q = (x - min) / cell;
+        let q = (x - lo) / cell;
         [0, 1, 2].map(|k| (q[k].max(0.0) as usize).min(d[k] - 1))
     };
-
-    // Insert the largest spheres first (ties in index order): fewer rejections near the end.
-    let mut order: Vec<usize> = (0..count).collect();
-    order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
-    let mut pos = vec![Vec3::ZERO; count];
-    let mut placed = vec![false; count];
+    let mut pos = vec![Vec3::ZERO; radii.len()];
     for (k, &i) in order.iter().enumerate() {
         let r = radii[i];
-        let lo = min + Vec3::splat(r);
-        let hi = max - Vec3::splat(r);
         let mut done = false;
-        for _ in 0..MAX_ATTEMPTS_PER_SPHERE {
-            let x = Vec3::new(
-                rng.random_range(lo.x..=hi.x),
-                rng.random_range(lo.y..=hi.y),
-                rng.random_range(lo.z..=hi.z),
-            );
+        for _ in 0..max_attempts {
+            let x = sample(r);
             let c = cell_of(x);
             let mut free = true;
             'cells: for cx in c[0].saturating_sub(1)..=(c[0] + 1).min(d[0] - 1) {
@@ -195,31 +236,16 @@ pub fn random_box_packing(
             }
             if free {
                 pos[i] = x;
-                placed[i] = true;
                 grid[(c[0] * d[1] + c[1]) * d[2] + c[2]].push(i as u32);
                 done = true;
                 break;
             }
         }
         if !done {
-            let frac = radii
-                .iter()
-                .map(|r| 4.0 / 3.0 * PI * r.powi(3))
-                .sum::<Real>()
-                / v_box;
-            return Err(GtmError::invalid(
-                "particles.initial_solid_fraction",
-                solid_fraction,
-                format!(
-                    "could not place sphere {} of {count} (radius {r:e} m) without overlap after {MAX_ATTEMPTS_PER_SPHERE} random tries: \
-                     the cloud is too dense for random insertion (its spheres fill {frac:.3} of the box); lower the solid fraction (0.3 is safe) or the count",
-                    k + 1
-                ),
-            ));
+            return Err(k);
         }
     }
-    debug_assert!(placed.iter().all(|&p| p));
-    Ok(pos.into_iter().zip(radii).collect())
+    Ok(pos)
 }
 
 #[cfg(test)]

@@ -6,15 +6,17 @@
 //! → observers. The result is bit-identical for any thread count.
 //!
 //! The code is split by concern:
-//! * [`settings`]: [`SimSettings`];
-//! * [`contacts`]: the contact set (frictional and wall buckets rebuilt from the neighbour list,
-//!   the output offsets, the CSR gather index), the Morton reordering;
-//! * [`bonding`]: [`BondRule`], [`Simulation::install_bonds`], bond strengths, intact bonds, the
-//!   break log;
-//! * [`step`]: the force phase, the cycle, the energy ledger, history samples;
-//! * [`timestep`]: the critical time step and density scaling;
-//! * [`walls`]: wall forces and stresses, the servo, wall motion since the last rebuild;
-//! * [`checkpoint`]: writing and restoring exact checkpoints (`restore`: the checks).
+//! * settings: [`SimSettings`] ([`settings`]);
+//! * the contact set ([`contacts`]): frictional and wall buckets rebuilt from the neighbour
+//!   list, the output offsets, the CSR gather index, the Morton reordering;
+//! * bonding ([`bonding`]): [`BondRule`], [`Simulation::install_bonds`], bond strengths, intact
+//!   bonds;
+//! * the step ([`step`]): the force phase, the cycle, the energy ledger, the break log, history
+//!   samples;
+//! * the time step ([`timestep`]): the critical time step and density scaling;
+//! * walls ([`walls`]): wall forces and stresses, the servo, wall motion since the last rebuild;
+//! * checkpoints ([`checkpoint`]): writing and restoring exact checkpoints (`restore`: the
+//!   checks).
 //!
 //! The bonded buckets are those registered in [`crate::laws`].
 

@@ -707,10 +707,10 @@ fn insert_scaled(
     }
 }
 
-/// Random sequential insertion of spheres of radii `radius` into the vessel (no overlaps), with a
-/// uniform grid of cell edge ≥ the largest diameter.
+/// Random sequential insertion of spheres of radii `radius` into the vessel (no overlaps), in
+/// index order, up to 20,000 tries each ([`gtm_sim::packing::insert_without_overlap`] with the
+/// vessel's [`Vessel::random_point`]).
 fn insert(vessel: &Vessel, radius: &[Real], rng: &mut gtm_core::rng::GtmRng) -> Result<Vec<Vec3>> {
-    let rmax = radius.iter().copied().fold(0.0, Real::max);
     let (lo, hi) = match *vessel {
         Vessel::Cylinder {
             diameter_m,
@@ -721,55 +721,17 @@ fn insert(vessel: &Vessel, radius: &[Real], rng: &mut gtm_core::rng::GtmRng) -> 
         ),
         Vessel::Box { size_m } => (Vec3::ZERO, Vec3::from_array(size_m)),
     };
-    let cell = 2.0 * rmax;
-    let dims = ((hi - lo) / cell).ceil().max(Vec3::ONE);
-    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
-    let idx = |p: Vec3| {
-        let c = ((p - lo) / cell).floor();
-        (
-            (c.x.max(0.0) as usize).min(nx - 1),
-            (c.y.max(0.0) as usize).min(ny - 1),
-            (c.z.max(0.0) as usize).min(nz - 1),
+    let order: Vec<usize> = (0..radius.len()).collect();
+    gtm_sim::packing::insert_without_overlap(radius, &order, lo, hi, 20_000, |r| {
+        vessel.random_point(r, rng)
+    })
+    .map_err(|_| {
+        GtmError::invalid(
+            "packing.particles",
+            radius.len(),
+            "random insertion could not place every particle in the vessel",
         )
-    };
-    let mut pos: Vec<Vec3> = Vec::with_capacity(radius.len());
-    for (i, &r) in radius.iter().enumerate() {
-        let mut placed = false;
-        for _ in 0..20_000 {
-            let p = vessel.random_point(r, rng);
-            let (cx, cy, cz) = idx(p);
-            let mut free = true;
-            'search: for x in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
-                for y in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-                    for z in cz.saturating_sub(1)..=(cz + 1).min(nz - 1) {
-                        for &j in &grid[(x * ny + y) * nz + z] {
-                            let j = j as usize;
-                            let rr = r + radius[j];
-                            if (pos[j] - p).length_squared() < rr * rr {
-                                free = false;
-                                break 'search;
-                            }
-                        }
-                    }
-                }
-            }
-            if free {
-                grid[(cx * ny + cy) * nz + cz].push(i as u32);
-                pos.push(p);
-                placed = true;
-                break;
-            }
-        }
-        if !placed {
-            return Err(GtmError::invalid(
-                "packing.particles",
-                radius.len(),
-                "random insertion could not place every particle in the vessel",
-            ));
-        }
-    }
-    Ok(pos)
+    })
 }
 
 /// Friction of the last genesis stages: the volume-weighted mean of the minerals' contact

@@ -181,11 +181,11 @@ impl Simulation {
         let counts = self.install_bonds(installation_gap, |c: &BondCandidate| {
             let p = FlatJointParams::ball_ball(
                 &gtm_contact::FlatJointProperties {
-                    modulus_pa: modulus_pa,
-                    stiffness_ratio: stiffness_ratio,
+                    modulus_pa,
+                    stiffness_ratio,
                     radius_multiplier: 1.0,
-                    friction: friction,
-                    strength: strength,
+                    friction,
+                    strength,
                     radial_elements: 1,
                     circumferential_elements: 3,
                     microstructure: gtm_contact::Microstructure::Bonded,

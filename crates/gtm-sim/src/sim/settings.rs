@@ -6,22 +6,25 @@ use gtm_geom::neighbour::BroadPhaseKind;
 use serde::{Deserialize, Serialize};
 
 /// Run settings of a simulation. SI units.
+///
+/// Read directly from a scene's `run.settings` (RON): every field may be left out, the defaults
+/// are those of [`SimSettings::default`]; an unknown field is an error naming it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct SimSettings {
-    /// Safety factor f on the critical time step (`Δt = f Δt_crit`), 0 < f ≤ 1.
+    /// Safety factor f on the critical time step (`Δt = f Δt_crit`), 0 < f ≤ 1 (default 0.5).
     pub timestep_factor: Real,
     /// Fixed time step \[s\] instead of `f Δt_crit` (checked against the stable limit).
     pub fixed_timestep_s: Option<Real>,
     /// Run even when the time step exceeds the stable estimate (for stability studies).
     pub allow_above_stable_limit: bool,
-    /// Local damping coefficient α, 0 ≤ α < 1.
+    /// Local damping coefficient α, 0 ≤ α ≤ 0.99 (default 0; 0.7 for quasi-static packing).
     pub local_damping: Real,
     /// Gravitational acceleration \[m/s²\].
     pub gravity_m_s2: Vec3,
     /// Verlet skin of the neighbour list \[m\]; `None`: 10 % of the mean radius.
     pub skin_m: Option<Real>,
-    /// Broad phase of the neighbour search.
+    /// Broad phase of the neighbour search: `ParryBvh` (default) or `CellGrid`.
     pub broad_phase: BroadPhaseKind,
     /// Track the energy terms (a few extra flops per particle and contact).
     pub track_energy: bool,
@@ -29,7 +32,6 @@ pub struct SimSettings {
     pub density_scaling: bool,
     /// Keep a record of every bond and flat-joint element break (the crack log). Break counts are
     /// kept either way.
-    #[serde(default)]
     pub record_cracks: bool,
 }
 

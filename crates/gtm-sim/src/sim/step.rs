@@ -87,7 +87,7 @@ impl BondVisitorMut for BondedForces<'_> {
             self.breaks,
             self.chunk_sums,
         );
-        self.sums = add_sums(self.sums, bs);
+        self.sums = self.sums.add(bs);
         self.log.record(b, self.breaks);
     }
 }
@@ -178,7 +178,7 @@ impl Simulation {
             &mut s.breaks,
             &mut s.chunk_sums,
         );
-        sums = add_sums(sums, ws);
+        sums = sums.add(ws);
         let mut bonded = BondedForces {
             particles: &self.particles,
             dt,
@@ -366,15 +366,5 @@ impl Simulation {
                 })
                 .collect(),
         }
-    }
-}
-
-fn add_sums(a: BucketSums, b: BucketSums) -> BucketSums {
-    BucketSums {
-        slip: a.slip + b.slip,
-        dashpot: a.dashpot + b.dashpot,
-        bond_break: a.bond_break + b.bond_break,
-        strain: a.strain + b.strain,
-        active: a.active + b.active,
     }
 }
