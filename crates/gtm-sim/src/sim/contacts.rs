@@ -281,3 +281,66 @@ pub(super) fn gather(
             }
         });
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{BondCandidate, BondChoice, SimSettings, Simulation};
+    use gtm_contact::ContactBondParams;
+    use gtm_core::material::Material;
+    use gtm_core::particles::ParticleStore;
+    use gtm_core::Vec3;
+
+    /// A 4 × 4 × 4 lattice of touching spheres, stored in a scrambled order.
+    fn scrambled_lattice() -> Simulation {
+        let r = 1e-3;
+        let mut p = ParticleStore::new();
+        for k in 0..64usize {
+            let m = (k * 37) % 64;
+            let (x, y, z) = (m % 4, (m / 4) % 4, m / 16);
+            let pos = Vec3::new(x as f64, y as f64, z as f64) * (2.0 * r - 1e-7);
+            p.push(pos, r, 2650.0, 0).unwrap();
+        }
+        let mat = Material {
+            name: "m".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: 1e9,
+            stiffness_ratio: 2.0,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        };
+        Simulation::new(p, vec![mat], vec![], SimSettings::default()).unwrap()
+    }
+
+    /// The reordering is the Morton permutation of the positions; the contact set is rebuilt
+    /// on the new ids (same number of contacts); bonds or a first step forbid it, by name.
+    #[test]
+    fn morton_reordering_permutes_and_rebuilds() {
+        let mut sim = scrambled_lattice();
+        let before = sim.particles.pos.clone();
+        let n_contacts = sim.linear_contacts().len();
+        let want = gtm_geom::space_filling_order(&before, 2e-3);
+        let perm = sim.reorder_along_morton_curve(2e-3).unwrap();
+        assert_eq!(perm, want);
+        for (k, &old) in perm.iter().enumerate() {
+            assert_eq!(sim.particles.pos[k], before[old as usize]);
+        }
+        assert_ne!(sim.particles.pos, before, "the order changed");
+        assert_eq!(sim.linear_contacts().len(), n_contacts);
+        assert!(!sim.needs_rebuild());
+        let e = sim.reorder_along_morton_curve(0.0).unwrap_err();
+        assert!(e.to_string().contains("cell_m"), "{e}");
+        let mut bonded = scrambled_lattice();
+        bonded
+            .install_bonds(0.0, |c: &BondCandidate| {
+                let p = ContactBondParams::ball_ball(c.linear, c.radius[0], c.radius[1], 1.0, 1.0)?;
+                Ok(Some((BondChoice::ContactBond(p), 0)))
+            })
+            .unwrap();
+        let e = bonded.reorder_along_morton_curve(2e-3).unwrap_err();
+        assert!(e.to_string().contains("bonds"), "{e}");
+        sim.step().unwrap();
+        let e = sim.reorder_along_morton_curve(2e-3).unwrap_err();
+        assert!(e.to_string().contains("step"), "{e}");
+    }
+}
