@@ -272,26 +272,31 @@ impl Simulation {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use gtm_contact::{BondStrength, FlatJointParams, FlatJointState, Microstructure};
     use gtm_core::contact::StoredFrame;
+
+    /// The test material: density 2,650 kg/m³, modulus `modulus_pa`, stiffness ratio 2,
+    /// friction 0.5, no damping.
+    pub(crate) fn material(modulus_pa: Real) -> Material {
+        Material {
+            name: "m".into(),
+            density_kg_m3: 2650.0,
+            effective_modulus_pa: modulus_pa,
+            stiffness_ratio: 2.0,
+            friction: 0.5,
+            normal_damping_ratio: 0.0,
+            shear_damping_ratio: 0.0,
+        }
+    }
 
     fn pair_sim() -> Simulation {
         let mut p = ParticleStore::new();
         p.push(Vec3::ZERO, 1e-3, 2650.0, 0).unwrap();
         p.push(Vec3::new(1.999e-3, 0.0, 0.0), 1e-3, 2650.0, 0)
             .unwrap();
-        let mat = Material {
-            name: "m".into(),
-            density_kg_m3: 2650.0,
-            effective_modulus_pa: 50e9,
-            stiffness_ratio: 2.0,
-            friction: 0.5,
-            normal_damping_ratio: 0.0,
-            shear_damping_ratio: 0.0,
-        };
-        Simulation::new(p, vec![mat], vec![], SimSettings::default()).unwrap()
+        Simulation::new(p, vec![material(50e9)], vec![], SimSettings::default()).unwrap()
     }
 
     fn bond_with(sim: &mut Simulation, nr: u16, nal: u16) {

@@ -243,7 +243,6 @@ mod tests {
     use crate::SimSettings;
     use gtm_contact::ContactBondParams;
     use gtm_core::contact::BreakMode;
-    use gtm_core::material::Material;
     use gtm_core::particles::{Motion, ParticleStore};
     use gtm_core::Vec3;
 
@@ -261,15 +260,7 @@ mod tests {
             )
             .unwrap();
         }
-        let mat = Material {
-            name: "m".into(),
-            density_kg_m3: 2650.0,
-            effective_modulus_pa: 1e9,
-            stiffness_ratio: 2.0,
-            friction: 0.5,
-            normal_damping_ratio: 0.0,
-            shear_damping_ratio: 0.0,
-        };
+        let mat = crate::sim::tests::material(1e9);
         let settings = SimSettings {
             record_cracks: true,
             ..Default::default()

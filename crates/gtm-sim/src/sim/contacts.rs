@@ -286,7 +286,6 @@ pub(super) fn gather(
 mod tests {
     use crate::{BondCandidate, BondChoice, SimSettings, Simulation};
     use gtm_contact::ContactBondParams;
-    use gtm_core::material::Material;
     use gtm_core::particles::ParticleStore;
     use gtm_core::Vec3;
 
@@ -300,15 +299,7 @@ mod tests {
             let pos = Vec3::new(x as f64, y as f64, z as f64) * (2.0 * r - 1e-7);
             p.push(pos, r, 2650.0, 0).unwrap();
         }
-        let mat = Material {
-            name: "m".into(),
-            density_kg_m3: 2650.0,
-            effective_modulus_pa: 1e9,
-            stiffness_ratio: 2.0,
-            friction: 0.5,
-            normal_damping_ratio: 0.0,
-            shear_damping_ratio: 0.0,
-        };
+        let mat = crate::sim::tests::material(1e9);
         Simulation::new(p, vec![mat], vec![], SimSettings::default()).unwrap()
     }
 
