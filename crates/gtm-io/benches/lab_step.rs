@@ -18,7 +18,7 @@
 //! contacts per second.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+use gtm_contact::{BondStrength, FlatJointParams};
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_io::lab::specimen_cached;
@@ -107,16 +107,7 @@ fn csv_bonded() -> Simulation {
     let radius = sim.particles.radius.clone();
     sim.install_bonds(0.02 * mean_r, |c: &gtm_sim::BondCandidate| {
         let fj = FlatJointParams::ball_ball(
-            &gtm_contact::FlatJointProperties {
-                modulus_pa: 55e9,
-                stiffness_ratio: 1.6,
-                radius_multiplier: 1.0,
-                friction: 0.6,
-                strength,
-                radial_elements: 1,
-                circumferential_elements: 1,
-                microstructure: Microstructure::Bonded,
-            },
+            &gtm_sim::reference::benchmark_flat_joint(strength, 1),
             radius[c.i],
             radius[c.j],
         )?;

@@ -11,7 +11,7 @@
 //! Morton order of 1.21 mm cells unless `GTM_BENCH_RANDOM_ORDER=1`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
+use gtm_contact::{BondStrength, FlatJointParams, ParallelBondParams};
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
@@ -57,16 +57,7 @@ fn bonded(with_fj: bool) -> Simulation {
         let choice = if with_fj {
             BondChoice::FlatJoint(
                 FlatJointParams::ball_ball(
-                    &gtm_contact::FlatJointProperties {
-                        modulus_pa: 55e9,
-                        stiffness_ratio: 1.6,
-                        radius_multiplier: 1.0,
-                        friction: 0.6,
-                        strength: strength(),
-                        radial_elements: 1,
-                        circumferential_elements: 3,
-                        microstructure: Microstructure::Bonded,
-                    },
+                    &gtm_sim::reference::benchmark_flat_joint(strength(), 3),
                     r1,
                     r2,
                 )
@@ -76,13 +67,7 @@ fn bonded(with_fj: bool) -> Simulation {
             BondChoice::ParallelBond(
                 ParallelBondParams::ball_ball(
                     c.linear,
-                    &gtm_contact::ParallelBondProperties {
-                        modulus_pa: 50e9,
-                        stiffness_ratio: 2.0,
-                        radius_multiplier: 1.0,
-                        moment_factor: 0.0,
-                        strength: strength(),
-                    },
+                    &gtm_sim::reference::benchmark_parallel_bond(strength()),
                     r1,
                     r2,
                 )

@@ -7,7 +7,7 @@
 //! (default: rayon's). Prints ms per step, contact updates per second and the bytes held
 //! ([`Simulation::memory_use`]). `CSV_OUT=FILE` writes the packing as `x,y,z,r` for a peer code
 //! (docs/peers/yade_bonded_step.py).
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
+use gtm_contact::{BondStrength, FlatJointParams, ParallelBondParams};
 use gtm_sim::reference::{
     benchmark_box_packing, benchmark_granite, benchmark_particles, benchmark_settings,
 };
@@ -59,16 +59,7 @@ fn main() {
             let fj = |nal| {
                 BondChoice::FlatJoint(
                     FlatJointParams::ball_ball(
-                        &gtm_contact::FlatJointProperties {
-                            modulus_pa: 55e9,
-                            stiffness_ratio: 1.6,
-                            radius_multiplier: 1.0,
-                            friction: 0.6,
-                            strength,
-                            radial_elements: 1,
-                            circumferential_elements: nal,
-                            microstructure: Microstructure::Bonded,
-                        },
+                        &gtm_sim::reference::benchmark_flat_joint(strength, nal),
                         r1,
                         r2,
                     )
@@ -80,13 +71,7 @@ fn main() {
                 "pb" => BondChoice::ParallelBond(
                     ParallelBondParams::ball_ball(
                         c.linear,
-                        &gtm_contact::ParallelBondProperties {
-                            modulus_pa: 50e9,
-                            stiffness_ratio: 2.0,
-                            radius_multiplier: 1.0,
-                            moment_factor: 0.0,
-                            strength,
-                        },
+                        &gtm_sim::reference::benchmark_parallel_bond(strength),
                         r1,
                         r2,
                     )

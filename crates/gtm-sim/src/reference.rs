@@ -67,3 +67,34 @@ pub fn benchmark_particles(
     }
     p
 }
+
+/// The benchmark flat joint: `E* = 55 GPa`, `κ* = 1.6`, `λ = 1`, `μ = 0.6`, bonded,
+/// `1 × circumferential_elements` elements, `strength`.
+pub fn benchmark_flat_joint(
+    strength: gtm_contact::BondStrength,
+    circumferential_elements: u16,
+) -> gtm_contact::FlatJointProperties {
+    gtm_contact::FlatJointProperties {
+        modulus_pa: 55e9,
+        stiffness_ratio: 1.6,
+        radius_multiplier: 1.0,
+        friction: 0.6,
+        strength,
+        radial_elements: 1,
+        circumferential_elements,
+        microstructure: gtm_contact::Microstructure::Bonded,
+    }
+}
+
+/// The benchmark parallel bond: `Ē* = 50 GPa`, `κ̄* = 2`, `λ̄ = 1`, `β̄ = 0`, `strength`.
+pub fn benchmark_parallel_bond(
+    strength: gtm_contact::BondStrength,
+) -> gtm_contact::ParallelBondProperties {
+    gtm_contact::ParallelBondProperties {
+        modulus_pa: 50e9,
+        stiffness_ratio: 2.0,
+        radius_multiplier: 1.0,
+        moment_factor: 0.0,
+        strength,
+    }
+}
