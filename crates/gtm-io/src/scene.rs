@@ -79,17 +79,17 @@
 use std::path::{Path, PathBuf};
 
 use gtm_contact::{
-    BondStrength, FlatJointParams, LinearParams, Microstructure, ParallelBondParams,
+    BondStrength, ContactBondParams, FlatJointParams, LinearParams, Microstructure,
+    ParallelBondParams,
 };
 use gtm_core::error::{require_finite, require_non_negative, require_positive};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
 use gtm_core::{GtmError, Real, Result, Vec3};
-use gtm_geom::neighbour::BroadPhaseKind;
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::packing::random_box_packing;
-use gtm_sim::{BondChoice, SimSettings, Simulation, Wall, WallArea};
+use gtm_sim::{BondCandidate, BondChoice, BondCounts, SimSettings, Simulation, Wall, WallArea};
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::io_err;
@@ -143,22 +143,35 @@ pub struct BondSpec {
     /// `Pair(a, b)` (material indices, 0-based, either order).
     #[serde(default)]
     pub materials: MaterialPair,
-    /// The law: `FlatJoint(...)` or `ParallelBond(...)`.
+    /// The law: `FlatJoint(...)`, `ParallelBond(...)` or `ContactBond(...)`.
     pub law: BondLawSpec,
-    /// Bond effective modulus E_b \[Pa\] (`k_n = E_b / (r_i + r_j)`).
+    /// Bond effective modulus E_b \[Pa\] (`k_n = E_b / (r_i + r_j)`); flat joints and parallel
+    /// bonds only (a contact bond has the linear springs of its materials).
+    #[serde(default = "not_given")]
     pub bond_modulus_pa: Real,
-    /// Bond normal-to-shear stiffness ratio κ_b = k_n / k_s \[-\].
+    /// Bond normal-to-shear stiffness ratio κ_b = k_n / k_s \[-\]; flat joints and parallel bonds.
+    #[serde(default = "not_given")]
     pub bond_stiffness_ratio: Real,
-    /// Tensile strength σ_c \[Pa\].
+    /// Tensile strength σ_c \[Pa\]; flat joints and parallel bonds (a contact bond's strengths are
+    /// forces, in its law).
+    #[serde(default = "not_given")]
     pub tensile_strength_pa: Real,
-    /// Cohesion c \[Pa\].
+    /// Cohesion c \[Pa\]; flat joints and parallel bonds.
+    #[serde(default = "not_given")]
     pub cohesion_pa: Real,
-    /// Friction angle φ of the bond's shear strength `c + σ tan φ` \[deg\], in [0, 90).
+    /// Friction angle φ of the bond's shear strength `c + σ tan φ` \[deg\], in [0, 90); flat joints
+    /// and parallel bonds.
+    #[serde(default = "not_given")]
     pub friction_angle_deg: Real,
     /// Contacts up to this gap are bonded (default `Absolute(gap_m: 0.0)`: touching or
     /// overlapping contacts).
     #[serde(default)]
     pub installation_gap: InstallationGap,
+}
+
+/// The value of a bond-rule field left out of the scene (NaN: refused where the law needs it).
+fn not_given() -> Real {
+    Real::NAN
 }
 
 /// The material pair a bond rule applies to.
@@ -196,6 +209,17 @@ pub enum BondLawSpec {
         /// Moment contribution β̄ in [0, 1]: 0 carries no moment in the bond's strength, 1 the
         /// full bending and twisting moments \[-\].
         moment_factor: Real,
+    },
+    /// A linear contact bond (PFC's `linearcbond`): the contact's linear springs (those of its two
+    /// materials) glued at the contact point, in tension and without slip, no moment, until the
+    /// tensile force reaches `tensile_strength_n` or the shear force `shear_strength_n`; then the
+    /// frictional linear contact. Takes none of the rule's `bond_*`, `*_pa` and
+    /// `friction_angle_deg` fields.
+    ContactBond {
+        /// Tensile strength F_n,c \[N\], > 0.
+        tensile_strength_n: Real,
+        /// Shear strength F_s,c \[N\], > 0.
+        shear_strength_n: Real,
     },
 }
 
@@ -256,6 +280,33 @@ impl BondSpec {
                     ));
                 }
             }
+        }
+        if let BondLawSpec::ContactBond {
+            tensile_strength_n,
+            shear_strength_n,
+        } = self.law
+        {
+            let p = format!("{prefix}.law");
+            require_positive(&format!("{p}.tensile_strength_n"), tensile_strength_n)?;
+            require_positive(&format!("{p}.shear_strength_n"), shear_strength_n)?;
+            for (name, v) in [
+                ("bond_modulus_pa", self.bond_modulus_pa),
+                ("bond_stiffness_ratio", self.bond_stiffness_ratio),
+                ("tensile_strength_pa", self.tensile_strength_pa),
+                ("cohesion_pa", self.cohesion_pa),
+                ("friction_angle_deg", self.friction_angle_deg),
+            ] {
+                if !v.is_nan() {
+                    return Err(GtmError::invalid(
+                        format!("{prefix}.{name}"),
+                        v,
+                        "is not used by a ContactBond (its springs are the materials' linear \
+                         ones, its strengths `tensile_strength_n` and `shear_strength_n` in \
+                         newtons); leave it out",
+                    ));
+                }
+            }
+            return self.validate_gap(prefix);
         }
         require_positive(&format!("{prefix}.bond_modulus_pa"), self.bond_modulus_pa)?;
         require_positive(
@@ -324,7 +375,13 @@ impl BondSpec {
                     ));
                 }
             }
+            BondLawSpec::ContactBond { .. } => {}
         }
+        self.validate_gap(prefix)
+    }
+
+    /// Check the installation gap (finite).
+    fn validate_gap(&self, prefix: &str) -> Result<()> {
         match self.installation_gap {
             InstallationGap::Absolute { gap_m } => {
                 require_finite(&format!("{prefix}.installation_gap.gap_m"), gap_m)
@@ -339,13 +396,15 @@ impl BondSpec {
     /// `linear`.
     ///
     /// # Errors
-    /// Those of the flat-joint and parallel-bond constructors (not reached by a validated rule).
+    /// Those of the bond constructors (not reached by a validated rule).
     pub fn bond(&self, ri: Real, rj: Real, linear: LinearParams) -> Result<BondChoice> {
-        let strength = BondStrength::new(
-            self.tensile_strength_pa,
-            self.cohesion_pa,
-            self.friction_angle_deg.to_radians(),
-        )?;
+        let strength = || {
+            BondStrength::new(
+                self.tensile_strength_pa,
+                self.cohesion_pa,
+                self.friction_angle_deg.to_radians(),
+            )
+        };
         Ok(match self.law {
             BondLawSpec::FlatJoint {
                 radial_elements,
@@ -353,29 +412,43 @@ impl BondSpec {
                 radius_multiplier,
                 friction,
             } => BondChoice::FlatJoint(FlatJointParams::ball_ball(
-                self.bond_modulus_pa,
-                self.bond_stiffness_ratio,
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: self.bond_modulus_pa,
+                    stiffness_ratio: self.bond_stiffness_ratio,
+                    radius_multiplier,
+                    friction,
+                    strength: strength()?,
+                    radial_elements,
+                    circumferential_elements,
+                    microstructure: Microstructure::Bonded,
+                },
                 ri,
                 rj,
-                radius_multiplier,
-                friction,
-                strength,
-                radial_elements,
-                circumferential_elements,
-                Microstructure::Bonded,
             )?),
             BondLawSpec::ParallelBond {
                 radius_multiplier,
                 moment_factor,
             } => BondChoice::ParallelBond(ParallelBondParams::ball_ball(
                 linear,
-                self.bond_modulus_pa,
-                self.bond_stiffness_ratio,
+                &gtm_contact::ParallelBondProperties {
+                    modulus_pa: self.bond_modulus_pa,
+                    stiffness_ratio: self.bond_stiffness_ratio,
+                    radius_multiplier,
+                    moment_factor,
+                    strength: strength()?,
+                },
                 ri,
                 rj,
-                radius_multiplier,
-                moment_factor,
-                strength,
+            )?),
+            BondLawSpec::ContactBond {
+                tensile_strength_n,
+                shear_strength_n,
+            } => BondChoice::ContactBond(ContactBondParams::ball_ball(
+                linear,
+                ri,
+                rj,
+                tensile_strength_n,
+                shear_strength_n,
             )?),
         })
     }
@@ -592,9 +665,10 @@ pub struct RunSpec {
     /// this relative tolerance of its target, `|σ − σ_target| ≤ tol · σ_target` \[-\].
     #[serde(default)]
     pub stop_requires_servo_within: Option<Real>,
-    /// Simulation settings (time step, damping, gravity, neighbour search, energy tracking).
+    /// Simulation settings (time step, damping, gravity, neighbour search, energy tracking),
+    /// [`SimSettings`] itself: every field may be left out.
     #[serde(default)]
-    pub settings: Settings,
+    pub settings: SimSettings,
     /// Steps between rows of `history.csv` (and checks of the stop rule), ≥ 1 (default 100).
     #[serde(default = "default_history_interval")]
     pub history_interval_steps: u64,
@@ -608,103 +682,6 @@ pub struct RunSpec {
 
 fn default_history_interval() -> u64 {
     100
-}
-
-/// Simulation settings as written in a scene; every field may be left out (the defaults are
-/// those of [`SimSettings::default`]). Converted with [`Settings::to_sim`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Settings {
-    /// Safety factor f on the critical time step (`Δt = f Δt_crit`), 0 < f ≤ 1 \[-\] (default 0.5).
-    pub timestep_factor: Real,
-    /// Fixed time step \[s\] instead of `f Δt_crit` (checked against the stable limit).
-    pub fixed_timestep_s: Option<Real>,
-    /// Run even when the time step exceeds the stable estimate (for stability studies).
-    pub allow_above_stable_limit: bool,
-    /// Local damping coefficient α, 0 ≤ α ≤ 0.99 \[-\] (default 0; 0.7 for quasi-static packing).
-    pub local_damping: Real,
-    /// Gravitational acceleration \[m/s²\] (default zero).
-    pub gravity_m_s2: Vec3,
-    /// Verlet skin of the neighbour list \[m\]; `None`: 10 % of the mean radius.
-    pub skin_m: Option<Real>,
-    /// Broad phase of the neighbour search: `ParryBvh` (default) or `CellGrid`.
-    pub broad_phase: BroadPhaseKind,
-    /// Track the energy terms (adds energy columns to `history.csv` and `summary.json`).
-    pub track_energy: bool,
-    /// Density scaling (quasi-static packing only: time loses its meaning).
-    pub density_scaling: bool,
-    /// Keep a record of every bond and flat-joint element break (the crack log).
-    pub record_cracks: bool,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Settings::from_sim(&SimSettings::default())
-    }
-}
-
-impl Settings {
-    /// The scene form of `s`.
-    pub fn from_sim(s: &SimSettings) -> Self {
-        // Not exhaustive on purpose (gtm-sim may gain settings first); the test
-        // `settings_mirror_every_sim_setting` fails, naming the field, when one is missing here.
-        let SimSettings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-            ..
-        } = s.clone();
-        Settings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-        }
-    }
-
-    /// The simulation settings.
-    // The struct update fills settings that gtm-sim adds before this mirror knows them.
-    #[allow(clippy::needless_update)]
-    pub fn to_sim(&self) -> SimSettings {
-        let Settings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-        } = self.clone();
-        SimSettings {
-            timestep_factor,
-            fixed_timestep_s,
-            allow_above_stable_limit,
-            local_damping,
-            gravity_m_s2,
-            skin_m,
-            broad_phase,
-            track_energy,
-            density_scaling,
-            record_cracks,
-            ..SimSettings::default()
-        }
-    }
 }
 
 /// Read and validate a scene file.
@@ -1026,7 +1003,7 @@ impl Scene {
                 ));
             }
         }
-        r.settings.to_sim().validate("run.settings")?;
+        r.settings.validate("run.settings")?;
         if r.history_interval_steps == 0 {
             return Err(GtmError::invalid(
                 "run.history_interval_steps",
@@ -1150,7 +1127,7 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
         store,
         scene.materials.clone(),
         walls,
-        scene.run.settings.to_sim(),
+        scene.run.settings.clone(),
     )?;
     install_scene_bonds(scene, &mut sim)?;
     // A servo needs the stress it controls, and a moving wall (a loading platen) is there to
@@ -1194,15 +1171,15 @@ pub fn build_simulation(scene: &Scene, scene_dir: &Path) -> Result<Simulation> {
 }
 
 /// Install the scene's bonds ([`Scene::bonds`], [`BondSpec`]) on `sim`, built from the scene
-/// and not stepped yet. Returns the parallel bonds and flat joints installed.
+/// and not stepped yet. Returns the bonds installed per law.
 ///
 /// # Errors
 /// [`GtmError::InvalidInput`] naming `bonds[k].installation_gap` when a rule's gap exceeds the
 /// Verlet skin (contacts farther apart are not seen; raise `run.settings.skin_m`), and the errors
 /// of the bond constructors and of [`Simulation::install_bonds`].
-pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<(usize, usize)> {
+pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<BondCounts> {
     if scene.bonds.is_empty() {
-        return Ok((0, 0));
+        return Ok(BondCounts::default());
     }
     let r_max = sim.particles.radius.iter().copied().fold(0.0, Real::max);
     let mut widest: Real = Real::NEG_INFINITY;
@@ -1221,37 +1198,25 @@ pub fn install_scene_bonds(scene: &Scene, sim: &mut Simulation) -> Result<(usize
         }
         widest = widest.max(g);
     }
-    let p = sim.particles.clone();
-    let mut err: Option<GtmError> = None;
-    let counts = sim.install_bonds(widest, |c| {
-        let (ri, rj) = (p.radius[c.i], p.radius[c.j]);
-        let k = bond_rule_of(
-            &scene.bonds,
-            p.material[c.i] as usize,
-            p.material[c.j] as usize,
-        )?;
+    sim.install_bonds(widest, |c: &BondCandidate| {
+        let [ri, rj] = c.radius;
+        let Some(k) = bond_rule_of(&scene.bonds, c.material[0] as usize, c.material[1] as usize)
+        else {
+            return Ok(None);
+        };
         let rule = &scene.bonds[k];
         if c.gap > rule.installation_gap.gap_for(ri, rj) {
-            return None;
+            return Ok(None);
         }
         match rule.bond(ri, rj, c.linear) {
-            Ok(b) => Some((b, k as u32)),
-            Err(e) => {
-                err.get_or_insert_with(|| {
-                    GtmError::invalid(
-                        format!("bonds[{k}]"),
-                        format!("the contact of particles {} and {}", c.i, c.j),
-                        e.to_string(),
-                    )
-                });
-                None
-            }
+            Ok(b) => Ok(Some((b, k as u32))),
+            Err(e) => Err(GtmError::invalid(
+                format!("bonds[{k}]"),
+                format!("the contact of particles {} and {}", c.i, c.j),
+                e.to_string(),
+            )),
         }
-    })?;
-    match err {
-        Some(e) => Err(e),
-        None => Ok(counts),
-    }
+    })
 }
 
 #[cfg(test)]
@@ -1354,9 +1319,9 @@ mod tests {
     }
 
     #[test]
-    fn settings_mirror_every_sim_setting() {
-        // Every field of SimSettings must be settable from a scene: its RON must parse as
-        // `Settings` (deny_unknown_fields names a missing field) and convert back unchanged.
+    fn sim_settings_are_read_from_a_scene_directly() {
+        // A scene's `run.settings` is `SimSettings`: written out and read back unchanged, every
+        // field optional.
         let sim = SimSettings {
             timestep_factor: 0.25,
             fixed_timestep_s: Some(1e-7),
@@ -1365,10 +1330,13 @@ mod tests {
             ..SimSettings::default()
         };
         let text = ron::to_string(&sim).unwrap();
-        let s: Settings = ron::from_str(&text)
-            .unwrap_or_else(|e| panic!("scene Settings lacks a SimSettings field: {e}\n{text}"));
-        assert_eq!(s.to_sim(), sim);
-        assert_eq!(Settings::from_sim(&sim), s);
+        let s: SimSettings = ron::from_str(&text).unwrap();
+        assert_eq!(s, sim);
+        let empty: SimSettings = ron::from_str("()").unwrap();
+        assert_eq!(empty, SimSettings::default());
+        let s = parse_scene(&with_settings(", record_cracks: true"), "s.ron").unwrap();
+        assert!(s.run.settings.record_cracks);
+        assert_eq!(s.run.settings.local_damping, 0.7);
     }
 
     #[test]
@@ -1655,6 +1623,47 @@ mod tests {
         };
         assert_eq!(gapped("MinRadiusRatio(ratio: 0.005)"), 5);
         assert_eq!(gapped("Absolute(gap_m: -2.0e-6)"), 0);
+    }
+
+    /// A `ContactBond` rule installs contact bonds with the strengths in newtons and the
+    /// contact's linear springs; the fields it does not use are refused, by name.
+    #[test]
+    fn contact_bonds_from_a_scene() {
+        let t = TempDir::new("scene_contact_bonds");
+        row_csv(t.path());
+        let csv = "Csv(path: \"row.csv\")";
+        let rule = "(materials: All, law: ContactBond(tensile_strength_n: 2.0, \
+                    shear_strength_n: 3.0))"
+            .to_string();
+        let text = bonded(csv, std::slice::from_ref(&rule));
+        let sim = build_simulation(&parse_scene(&text, "b.ron").unwrap(), t.path()).unwrap();
+        let cb = sim.contact_bonds();
+        assert_eq!(cb.len(), 5);
+        assert_eq!(sim.flat_joints().len() + sim.parallel_bonds().len(), 0);
+        assert!(sim.linear_contacts().is_empty());
+        let p = &cb.params[0];
+        assert_eq!((p.tensile_strength, p.shear_strength), (2.0, 3.0));
+        assert_eq!(p.crack_radius, 2.5e-4);
+        assert!(p.linear.kn > 0.0 && p.linear.friction > 0.0);
+        // The resolved scene (run.ron) builds the same bonds.
+        let r = parse_scene(&text, "b.ron").unwrap().resolved(t.path());
+        let back = ron::ser::to_string_pretty(&r, ron::ser::PrettyConfig::default()).unwrap();
+        let again = build_simulation(&parse_scene(&back, "run.ron").unwrap(), t.path()).unwrap();
+        assert_eq!(again.contact_bonds().pairs, cb.pairs);
+        // Errors name the field.
+        let msg = |rule: String| {
+            let text = bonded(csv, &[rule]);
+            match parse_scene(&text, "b.ron") {
+                Ok(s) => build_simulation(&s, t.path()).unwrap_err().to_string(),
+                Err(e) => e.to_string(),
+            }
+        };
+        let m = msg(rule.replace("shear_strength_n: 3.0", "shear_strength_n: 0.0"));
+        assert!(m.contains("bonds[0].law.shear_strength_n"), "{m}");
+        let m = msg(rule.replace("3.0))", "3.0), cohesion_pa: 1.0e6)"));
+        assert!(m.contains("bonds[0].cohesion_pa"), "{m}");
+        let m = msg(fj_rule("All", "1e6").replace("bond_modulus_pa: 1.0e8, ", ""));
+        assert!(m.contains("bonds[0].bond_modulus_pa"), "{m}");
     }
 
     #[test]

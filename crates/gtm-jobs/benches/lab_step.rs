@@ -18,7 +18,7 @@
 //! contacts per second.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure};
+use gtm_contact::{BondStrength, FlatJointParams};
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_io::particles_csv::{read_particles_csv, write_particles_csv};
@@ -105,21 +105,13 @@ fn csv_bonded() -> Simulation {
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();
-    sim.install_bonds(0.02 * mean_r, |c| {
+    sim.install_bonds(0.02 * mean_r, |c: &gtm_sim::BondCandidate| {
         let fj = FlatJointParams::ball_ball(
-            55e9,
-            1.6,
+            &gtm_sim::reference::benchmark_flat_joint(strength, 1),
             radius[c.i],
             radius[c.j],
-            1.0,
-            0.6,
-            strength,
-            1,
-            1,
-            Microstructure::Bonded,
-        )
-        .ok()?;
-        Some((BondChoice::FlatJoint(fj), 0))
+        )?;
+        Ok(Some((BondChoice::FlatJoint(fj), 0)))
     })
     .unwrap();
     sim

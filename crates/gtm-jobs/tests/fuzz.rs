@@ -213,28 +213,39 @@ fn bonded_checkpoint() -> Vec<u8> {
     let mut sim = Simulation::new(p, vec![mat], vec![], settings).unwrap();
     let strength = BondStrength::new(2e6, 6e6, 30f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();
-    sim.install_bonds(0.02e-3, |c| {
+    sim.install_bonds(0.02e-3, |c: &gtm_sim::BondCandidate| {
         let (ri, rj) = (radius[c.i], radius[c.j]);
         if (c.i + c.j) % 2 == 0 {
             let lin: LinearParams = c.linear;
-            ParallelBondParams::ball_ball(lin, 20e9, 1.5, ri, rj, 1.0, 0.5, strength)
-                .ok()
-                .map(|p| (BondChoice::ParallelBond(p), 1))
-        } else {
-            FlatJointParams::ball_ball(
-                20e9,
-                1.5,
+            ParallelBondParams::ball_ball(
+                lin,
+                &gtm_contact::ParallelBondProperties {
+                    modulus_pa: 20e9,
+                    stiffness_ratio: 1.5,
+                    radius_multiplier: 1.0,
+                    moment_factor: 0.5,
+                    strength,
+                },
                 ri,
                 rj,
-                1.0,
-                0.5,
-                strength,
-                2,
-                3,
-                Microstructure::Bonded,
             )
-            .ok()
-            .map(|p| (BondChoice::FlatJoint(p), 2))
+            .map(|p| Some((BondChoice::ParallelBond(p), 1)))
+        } else {
+            FlatJointParams::ball_ball(
+                &gtm_contact::FlatJointProperties {
+                    modulus_pa: 20e9,
+                    stiffness_ratio: 1.5,
+                    radius_multiplier: 1.0,
+                    friction: 0.5,
+                    strength,
+                    radial_elements: 2,
+                    circumferential_elements: 3,
+                    microstructure: Microstructure::Bonded,
+                },
+                ri,
+                rj,
+            )
+            .map(|p| Some((BondChoice::FlatJoint(p), 2)))
         }
     })
     .unwrap();

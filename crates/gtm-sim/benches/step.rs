@@ -11,12 +11,12 @@
 //! Morton order of 1.21 mm cells unless `GTM_BENCH_RANDOM_ORDER=1`.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
+use gtm_contact::{BondStrength, FlatJointParams, ParallelBondParams};
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
 use gtm_sim::samples::relaxed_box_packing;
-use gtm_sim::{BondChoice, Simulation};
+use gtm_sim::{BondCandidate, BondChoice, Simulation};
 use std::time::Duration;
 
 const MM: f64 = 1e-3;
@@ -52,31 +52,29 @@ fn strength() -> BondStrength {
 fn bonded(with_fj: bool) -> Simulation {
     let mut sim = base();
     let p = sim.particles.clone();
-    sim.install_bonds(0.0, |c| {
+    sim.install_bonds(0.0, |c: &BondCandidate| {
         let (r1, r2) = (p.radius[c.i], p.radius[c.j]);
         let choice = if with_fj {
             BondChoice::FlatJoint(
                 FlatJointParams::ball_ball(
-                    55e9,
-                    1.6,
+                    &gtm_sim::reference::benchmark_flat_joint(strength(), 3),
                     r1,
                     r2,
-                    1.0,
-                    0.6,
-                    strength(),
-                    1,
-                    3,
-                    Microstructure::Bonded,
                 )
                 .unwrap(),
             )
         } else {
             BondChoice::ParallelBond(
-                ParallelBondParams::ball_ball(c.linear, 50e9, 2.0, r1, r2, 1.0, 0.0, strength())
-                    .unwrap(),
+                ParallelBondParams::ball_ball(
+                    c.linear,
+                    &gtm_sim::reference::benchmark_parallel_bond(strength()),
+                    r1,
+                    r2,
+                )
+                .unwrap(),
             )
         };
-        Some((choice, 0))
+        Ok(Some((choice, 0)))
     })
     .unwrap();
     sim

@@ -7,11 +7,11 @@
 //! (default: rayon's). Prints ms per step, contact updates per second and the bytes held
 //! ([`Simulation::memory_use`]). `CSV_OUT=FILE` writes the packing as `x,y,z,r` for a peer code
 //! (docs/peers/yade_bonded_step.py).
-use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
+use gtm_contact::{BondStrength, FlatJointParams, ParallelBondParams};
 use gtm_sim::reference::{
     benchmark_box_packing, benchmark_granite, benchmark_particles, benchmark_settings,
 };
-use gtm_sim::{BondChoice, Simulation};
+use gtm_sim::{BondCandidate, BondChoice, Simulation};
 use std::time::Instant;
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -54,21 +54,14 @@ fn main() {
     let strength = BondStrength::new(50e6, 174e6, 50f64.to_radians()).unwrap();
     let radius = sim.particles.radius.clone();
     if bond != "none" {
-        sim.install_bonds(gap_factor * mean_r, |c| {
+        sim.install_bonds(gap_factor * mean_r, |c: &BondCandidate| {
             let (r1, r2) = (radius[c.i], radius[c.j]);
             let fj = |nal| {
                 BondChoice::FlatJoint(
                     FlatJointParams::ball_ball(
-                        55e9,
-                        1.6,
+                        &gtm_sim::reference::benchmark_flat_joint(strength, nal),
                         r1,
                         r2,
-                        1.0,
-                        0.6,
-                        strength,
-                        1,
-                        nal,
-                        Microstructure::Bonded,
                     )
                     .unwrap(),
                 )
@@ -76,12 +69,17 @@ fn main() {
             let choice = match bond.as_str() {
                 "fj1x1" => fj(1),
                 "pb" => BondChoice::ParallelBond(
-                    ParallelBondParams::ball_ball(c.linear, 50e9, 2.0, r1, r2, 1.0, 0.0, strength)
-                        .unwrap(),
+                    ParallelBondParams::ball_ball(
+                        c.linear,
+                        &gtm_sim::reference::benchmark_parallel_bond(strength),
+                        r1,
+                        r2,
+                    )
+                    .unwrap(),
                 ),
                 _ => fj(3),
             };
-            Some((choice, 0))
+            Ok(Some((choice, 0)))
         })
         .unwrap();
     }
