@@ -183,6 +183,12 @@ fn run(cli: Cli) -> Result<()> {
                     b.flat_joint_element_breaks.0,
                     b.flat_joint_element_breaks.1
                 );
+                if b.contact_bonds > 0 {
+                    println!(
+                        "       {} contact bonds installed; broken: {} + {} (tension + shear)",
+                        b.contact_bonds, b.contact_bond_breaks.0, b.contact_bond_breaks.1
+                    );
+                }
             }
             for w in &s.walls {
                 match w.target_stress_pa {

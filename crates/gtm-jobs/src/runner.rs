@@ -209,6 +209,20 @@ pub struct BondSummary {
     pub parallel_bond_breaks: (u64, u64),
     /// Flat-joint elements broken in tension, in shear.
     pub flat_joint_element_breaks: (u64, u64),
+    /// Linear contact bonds installed (left out of `summary.json` when there are none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub contact_bonds: usize,
+    /// Contact bonds broken in tension, in shear (left out when there are no contact bonds).
+    #[serde(default, skip_serializing_if = "no_breaks")]
+    pub contact_bond_breaks: (u64, u64),
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+fn no_breaks(b: &(u64, u64)) -> bool {
+    *b == (0, 0)
 }
 
 impl BondSummary {
@@ -220,6 +234,8 @@ impl BondSummary {
             flat_joints: sim.flat_joints().len(),
             parallel_bond_breaks: (b.parallel_bond_tension, b.parallel_bond_shear),
             flat_joint_element_breaks: (b.flat_joint_tension, b.flat_joint_shear),
+            contact_bonds: sim.contact_bonds().len(),
+            contact_bond_breaks: (b.contact_bond_tension, b.contact_bond_shear),
         }
     }
 }
