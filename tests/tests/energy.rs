@@ -1,4 +1,4 @@
-//! Energy conservation and the energy balance (physics.md §4; docs/energy.md).
+//! Energy conservation and the energy balance (docs/physics.md §4; docs/energy.md).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Objectivity of the stored shear force (physics.md §0): a sheared pair turned rigidly keeps its
+//! Objectivity of the stored shear force (docs/physics.md §0): a sheared pair turned rigidly keeps its
 //! shear force, which turns with the pair; the Coulomb cap holds exactly while sliding.
 
 mod common;

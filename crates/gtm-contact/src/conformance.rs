@@ -1,7 +1,7 @@
 //! A conformance harness for contact laws, usable from any crate's tests.
 //!
 //! The harness drives a law through a *pair history*: the positions and velocities of two
-//! spheres step by step. Each step runs the same chain as the simulation does (physics.md §0):
+//! spheres step by step. Each step runs the same chain as the simulation does (docs/physics.md §0):
 //! the geometry `g_c = |x2 − x1| − R1 − R2`, `n = (x2 − x1)/|x2 − x1|` and
 //! `x_c = x1 + (R1 + g_c/2) n`; then the frame is carried with [`ContactFrame::update`] (minimal
 //! rotation to the new normal, then the spin `½(ω1 + ω2)·n Δt`); then [`relative_motion`] gives

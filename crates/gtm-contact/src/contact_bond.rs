@@ -1,4 +1,4 @@
-//! The linear contact bond model (PFC `linearcbond`): the linear contact of physics.md §1 glued
+//! The linear contact bond model (PFC `linearcbond`): the linear contact of docs/physics.md §1 glued
 //! at its contact point by a bond of no size.
 //!
 //! # Springs
@@ -50,7 +50,7 @@ use std::f64::consts::PI;
 /// Parameters of a contact bond, resolved when the bond is installed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactBondParams {
-    /// The linear springs, friction and dashpots (physics.md §1), bonded or not.
+    /// The linear springs, friction and dashpots (docs/physics.md §1), bonded or not.
     pub linear: LinearParams,
     /// Tensile strength F_n,c \[N\].
     pub tensile_strength: Real,

@@ -1,4 +1,4 @@
-//! The flat-joint model (PFC `flatjoint`, FJM; physics.md §3), 3D.
+//! The flat-joint model (PFC `flatjoint`, FJM; docs/physics.md §3), 3D.
 //!
 //! A finite-size, linear elastic interface of radius `R̄` in the contact plane, discretised into
 //! `N_r × N_α` elements that are each bonded or frictional and that break independently, so that
@@ -58,7 +58,7 @@
 //! layout with `N_α = 1` has `J_d = 0` (all centroids at the centre: no twist resistance). The
 //! time step still uses `J` (conservative).
 //!
-//! # Design choices (physics.md §8 open points)
+//! # Design choices (docs/physics.md §8 open points)
 //!
 //! *Initial gap g_0.* At installation the surface gap is `g_s = g_0` with `g_0 = 0` for the
 //! bonded and slit microstructures and the user's `g_0 > 0` for the gapped one, whatever the
@@ -71,7 +71,7 @@
 //!
 //! *Element pattern fixed in the carried contact frame.* Sector angles are measured from the
 //! contact frame axis `s`, and the frame is carried by the simulation (minimal rotation plus the
-//! mean spin `½(ω1 + ω2)·n Δt`, physics.md §0). The pattern therefore co-rotates with the mean
+//! mean spin `½(ω1 + ω2)·n Δt`, docs/physics.md §0). The pattern therefore co-rotates with the mean
 //! spin of the two pieces, not with either piece; the relative twist enters only through the
 //! element shear increments. There is no separately stored twist angle (PFC lists none).
 //!
@@ -105,7 +105,7 @@ use smallvec::SmallVec;
 use std::f64::consts::{PI, TAU};
 use std::sync::{Arc, Mutex};
 
-/// Microstructural type of a flat-jointed contact at installation (physics.md §3).
+/// Microstructural type of a flat-jointed contact at installation (docs/physics.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub enum Microstructure {
     /// B: all elements bonded, `g_0 = 0`.
@@ -1042,7 +1042,7 @@ pub struct FlatJoint;
 
 /// The kernel behind [`ContactLaw`] (its one public name).
 impl FlatJoint {
-    /// The force-displacement update of physics.md §3 (see the module docs). The geometric gap
+    /// The force-displacement update of docs/physics.md §3 (see the module docs). The geometric gap
     /// `g.gap` is not used: the surface gap is carried incrementally.
     fn update(
         p: &FlatJointParams,

@@ -1,9 +1,9 @@
 //! `gtm-contact`: contact laws as pure kernels, each with its own parameter and state types.
 //!
-//! * [`linear::Linear`]: the linear contact of physics.md §1 (Cundall & Strack with optional dashpots).
-//! * [`parallel_bond::ParallelBond`]: the linear parallel bond (LPBM) of physics.md §2, a linear
+//! * [`linear::Linear`]: the linear contact of docs/physics.md §1 (Cundall & Strack with optional dashpots).
+//! * [`parallel_bond::ParallelBond`]: the linear parallel bond (LPBM) of docs/physics.md §2, a linear
 //!   contact in parallel with a finite-size elastic bond that breaks in tension or shear.
-//! * [`flat_joint::FlatJoint`]: the flat joint (FJM) of physics.md §3, an `N_r × N_α`-element
+//! * [`flat_joint::FlatJoint`]: the flat joint (FJM) of docs/physics.md §3, an `N_r × N_α`-element
 //!   interface whose elements break independently and which stays frictional when broken.
 //! * [`contact_bond::ContactBond`]: PFC's linear contact bond, the linear contact glued at its
 //!   contact point (tension allowed, no slip, no moment) until its tensile or shear strength, both

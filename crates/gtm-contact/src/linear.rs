@@ -1,4 +1,4 @@
-//! The linear contact model (PFC `linear`, physics.md §1).
+//! The linear contact model (PFC `linear`, docs/physics.md §1).
 //!
 //! Normal force (absolute mode, compression-positive): `F_n = max(0, −kn g_s)` with `g_s = g_c`.
 //! Trial shear force: `F_s* = F_s − ks c Δu_s` (local frame), `c` the fraction of the step spent in
@@ -123,7 +123,7 @@ pub struct Linear;
 /// bonded laws call these directly for their linear part (`update` without an events vector and
 /// always inlined, `timestep_stiffness` without a state).
 impl Linear {
-    /// The force-displacement update of physics.md §1, steps 1–5.
+    /// The force-displacement update of docs/physics.md §1, steps 1–5.
     ///
     /// Returns the force on piece 2 (linear + dashpot), no moment; `slip_work` is
     /// `−½(F_s,old + F_s,new)·Δu_s^slip`, `Δu_s^slip = Δu_s + (F_s,new − F_s,old)/ks`;

@@ -1,6 +1,6 @@
-//! The linear parallel-bond model (PFC `linearpbond`, LPBM; physics.md §2).
+//! The linear parallel-bond model (PFC `linearpbond`, LPBM; docs/physics.md §2).
 //!
-//! A point linear contact (physics.md §1, [`Linear`]) acts in parallel with a finite-size elastic
+//! A point linear contact (docs/physics.md §1, [`Linear`]) acts in parallel with a finite-size elastic
 //! bond of radius `R̄` that carries force and moment (Potyondy & Cundall 2004).
 //!
 //! # Geometry
@@ -139,7 +139,7 @@ impl BondStrength {
 /// Parameters of a parallel-bonded contact, resolved when the bond is installed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ParallelBondParams {
-    /// The linear part (physics.md §1).
+    /// The linear part (docs/physics.md §1).
     pub linear: LinearParams,
     /// Bond radius R̄ \[m\].
     pub radius: Real,
@@ -350,7 +350,7 @@ pub struct ParallelBond;
 
 /// The kernel behind [`ContactLaw`] (its one public name).
 impl ParallelBond {
-    /// The force-displacement update of physics.md §2, steps 1–7 (see the module docs).
+    /// The force-displacement update of docs/physics.md §2, steps 1–7 (see the module docs).
     #[inline]
     fn update(
         p: &ParallelBondParams,

@@ -1,4 +1,4 @@
-//! The contact-law interface shared by every law, and the contact-frame kinematics of physics.md §0.
+//! The contact-law interface shared by every law, and the contact-frame kinematics of docs/physics.md §0.
 //!
 //! # Conventions
 //! * Pieces 1 and 2; the unit normal `n` points from 1 to 2.
@@ -185,7 +185,7 @@ pub struct ContactGeometry {
     pub frame: ContactFrame,
 }
 
-/// Relative motion increments over one step, in the contact's local frame (§0).
+/// Relative motion increments over one step, in the contact's local frame (docs/physics.md §0).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RelativeMotion {
     /// Normal increment `Δδn = Δu·n` \[m\], positive when the pieces open.
@@ -210,7 +210,7 @@ pub struct PieceKinematics {
 }
 
 /// Relative motion of piece 2 with respect to piece 1 over `dt`, in the local frame `f`
-/// (physics.md §0): `Δu = [(v2 + ω2 × (x_c − x2)) − (v1 + ω1 × (x_c − x1))] Δt`, `Δθ = (ω2 − ω1) Δt`.
+/// (docs/physics.md §0): `Δu = [(v2 + ω2 × (x_c − x2)) − (v1 + ω1 × (x_c − x1))] Δt`, `Δθ = (ω2 − ω1) Δt`.
 #[inline(always)]
 pub fn relative_motion(
     f: &ContactFrame,
@@ -255,7 +255,7 @@ pub struct LawOutput {
     pub active: bool,
 }
 
-/// Stiffness a contact contributes to the critical time step of its two pieces (physics.md §4).
+/// Stiffness a contact contributes to the critical time step of its two pieces (docs/physics.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TimestepStiffness {
     /// Normal translational stiffness \[N/m\].

@@ -1,6 +1,6 @@
 //! Materials: the per-particle properties from which contact stiffness and friction are resolved.
 //!
-//! The linear contact's stiffness follows PFC's deformability method (physics.md §1):
+//! The linear contact's stiffness follows PFC's deformability method (docs/physics.md §1):
 //! `kn = A E* / L`, `ks = kn / kratio`, with `A = π r²`, `r = min(R1, R2)`, `L = R1 + R2` for a
 //! ball–ball contact and `r = L = R_ball` for a ball–wall contact.
 

@@ -1,6 +1,6 @@
 //! Neighbour-search benchmark: 36,500 spheres, radii uniform in [0.35, 0.58] mm (Pcg64Mcg,
 //! seed 42), in a 25 x 25 x 50 mm box, densified by Jacobi overlap-relaxation sweeps
-//! (docs/rust-deps.md §4.1). Skin 0.05 mm.
+//! (docs/dependencies.md §4.1). Skin 0.05 mm.
 //!
 //! Groups: `neighbour/rebuild/parry_bvh`, `neighbour/rebuild/cell_grid` (a full rebuild of the
 //! Verlet list), `neighbour/filter` (the per-step exact filter of the candidate list, margin 0).

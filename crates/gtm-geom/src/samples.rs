@@ -1,6 +1,6 @@
 //! Reference packings for benchmarks and tests.
 //!
-//! [`relaxed_box_packing`] is the benchmark packing of docs/rust-deps.md §4.1: radii uniform in
+//! [`relaxed_box_packing`] is the benchmark packing of docs/dependencies.md §4.1: radii uniform in
 //! `[r_min, r_max]`, uniform random centres in a box, then Jacobi overlap-relaxation sweeps (every
 //! overlapping pair pushes both spheres apart by half the overlap along the centre line, all from
 //! the same state, centres clamped into the box). It is dense (solid fraction ≈ 0.52 for 36,500

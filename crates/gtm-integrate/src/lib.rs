@@ -1,4 +1,4 @@
-//! `gtm-integrate`: the law of motion (physics.md §4).
+//! `gtm-integrate`: the law of motion (docs/physics.md §4).
 //!
 //! * [`leapfrog`]: central-difference (leapfrog) update of translation and rotation with local
 //!   damping, `v^{n+½} = v^{n−½} + Δt (F + F^d)/m`, `x^{n+1} = x^n + Δt v^{n+½}`, the same for ω.
@@ -60,7 +60,7 @@ pub struct MotionSettings {
     pub track_energy: bool,
 }
 
-/// Local damping of one degree of freedom: `F^d = −α |F| sign(v)` (physics.md §4), with `v` the
+/// Local damping of one degree of freedom: `F^d = −α |F| sign(v)` (docs/physics.md §4), with `v` the
 /// latest available velocity `v^{n−½}`; `sign(0) = 0`.
 #[inline]
 pub fn local_damping(force: Real, velocity: Real, alpha: Real) -> Real {
@@ -231,7 +231,7 @@ pub fn kinetic_energy(p: &ParticleStore) -> Real {
     parts.iter().sum()
 }
 
-/// Critical time step (physics.md §4, in the Gershgorin form that bounds the highest frequency of
+/// Critical time step (docs/physics.md §4, in the Gershgorin form that bounds the highest frequency of
 /// a spring network): per particle `Δt_b = min(√(2 m / k_tran), √(2 I / k_rot))`, where `k_tran`
 /// sums `max(kn, ks)` over its contacts (bond terms included) and `k_rot` sums the rotational bond
 /// stiffness plus the lever-arm term `ks |x_c − x_b|²`. Returns `(min_b Δt_b, b)`, or `None`
@@ -262,7 +262,7 @@ pub fn critical_timestep(
     best
 }
 
-/// Density scaling (physics.md §4): inertial masses `m' = max(m, k_tran (Δt/f)²/2)` and
+/// Density scaling (docs/physics.md §4): inertial masses `m' = max(m, k_tran (Δt/f)²/2)` and
 /// `I' = max(I, k_rot (Δt/f)²/2)` so that every particle's own `Δt_b ≥ Δt/f`. Gravity still acts on the
 /// true mass. Returns `(inv_mass, inv_inertia)`. Use only for packing and equilibrium: time loses
 /// its physical meaning.

@@ -1,4 +1,4 @@
-//! Wall motion: fixed, prescribed velocity, or stress servo (physics.md §5).
+//! Wall motion: fixed, prescribed velocity, or stress servo (docs/physics.md §5).
 //!
 //! The classic PFC servo moves a wall with speed `v = G (σ_target − σ_meas)` toward the particles,
 //! `G = α A / (Σ kn Δt)`, with `α` a relaxation factor below 1, `A` the wall area and `Σ kn` the summed

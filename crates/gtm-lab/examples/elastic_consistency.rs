@@ -1,4 +1,4 @@
-//! Elastic consistency of the uniaxial and triaxial protocols (issue 5, must-show 1) on the
+//! Elastic consistency of the uniaxial and triaxial protocols on the
 //! unbreakable 6 × 12 mm cylinder of `tests/elastic.rs`, for any seeds, installation gap and
 //! confining stresses, with both confinements:
 //!

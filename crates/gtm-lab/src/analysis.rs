@@ -17,7 +17,7 @@ pub const DEFAULT_STOP_FRACTION: f64 = 0.8;
 
 /// Default warning limit of the quasi-static ratio `mean unbalanced force / mean contact force`:
 /// `1e-2`. Above it the loading is treated as not quasi-static. This is a choice (\[C\] in
-/// physics.md terms): PFC's static-equilibrium criterion is far stricter, ~1e-5, but applies to a
+/// docs/physics.md terms): PFC's static-equilibrium criterion is far stricter, ~1e-5, but applies to a
 /// settled, unloaded assembly.
 pub const DEFAULT_QUASI_STATIC_LIMIT: f64 = 1.0e-2;
 

@@ -1,4 +1,4 @@
-//! Brazilian (diametral compression) protocol (physics.md §5) over a [`Simulation`].
+//! Brazilian (diametral compression) protocol (docs/physics.md §5) over a [`Simulation`].
 //!
 //! A disc lies between two frictionless platens that approach with a ramped constant speed. With
 //! [`DiscAxis::X`] (the default) the disc axis is x and the platens are normal to z; with

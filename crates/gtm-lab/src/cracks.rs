@@ -1,4 +1,4 @@
-//! Crack statistics from the simulation's crack log ([`CrackRecord`], physics.md §6).
+//! Crack statistics from the simulation's crack log ([`CrackRecord`], docs/physics.md §6).
 //!
 //! In the grain texture model a **flat-joint** contact lies inside a grain, so its element
 //! breaks are **intra-grain** cracks; a **parallel bond** lies on a grain boundary, so its breaks

@@ -13,7 +13,7 @@
 //!   then `m = A/σc`, `s = B/σc²`. σc, m and s cannot all be fitted from (σ3, σ1) points.
 //!
 //! The start is the linearisation `y = (σ1 − σ3)² = A σ3 + B` (ordinary least squares, see
-//! validation.md §5); optionally Gauss-Newton then minimises the original residuals
+//! docs/validation.md §5); optionally Gauss-Newton then minimises the original residuals
 //! `Σ [σ1,i − σ3,i − √(A σ3,i + B)]²`, which weights points differently (the two do not agree on
 //! noisy data).
 
@@ -484,7 +484,7 @@ mod tests {
 
     #[test]
     fn envelope_matches_validation_table() {
-        // validation.md §1.7 derived table (0.1 MPa rounding)
+        // docs/validation.md §1.7 derived table (0.1 MPa rounding)
         let rows = [
             (MARTIN, [210.0, 277.8, 333.7, 426.8, 575.6, 698.9]),
             (PEAK, [206.0, 273.9, 329.6, 422.4, 570.5, 693.1]),

@@ -1,4 +1,4 @@
-//! Direct tension protocol (physics.md §5; Zhao Fig. 7) as a state machine over a [`Simulation`].
+//! Direct tension protocol (docs/physics.md §5; Zhao Fig. 7) as a state machine over a [`Simulation`].
 //!
 //! * The particles whose centres lie within `grip_thickness_m` of either end face (z) are the grips
 //!   (Zhao: 2.5 mm discs). They get prescribed motion: a linear velocity ramp over `ramp_steps`,

@@ -1,14 +1,14 @@
-//! Triaxial compression protocol (physics.md §5) as a state machine over a [`Simulation`].
+//! Triaxial compression protocol (docs/physics.md §5) as a state machine over a [`Simulation`].
 //!
 //! The confining stress σ3 reaches the lateral surface in one of two ways ([`Confinement`]):
 //! - **Wall** (default): a frictionless cylindrical wall (inside of a cylinder about the
-//!   specimen's z axis) whose radius is a stress servo at σ3 (`v = G (σ_target − σ)`, physics.md
+//!   specimen's z axis) whose radius is a stress servo at σ3 (`v = G (σ_target − σ)`, docs/physics.md
 //!   §5); lateral strain from the wall radius `ε_l = −(R_w − R_w0)/R_w0`; σ1 over `π R_w²`.
 //! - **Membrane**: σ3 as a uniform traction on the outermost particles ([`crate::membrane`]), the
 //!   laboratory jacket; lateral strain from the lateral strain gauge on the specimen (the
 //!   instrument of the uniaxial test); σ1 over `π R²` with `R` the membrane's specimen radius.
 //!   A rigid wall moves every particle it touches by one radius; the jacket does not, and only it
-//!   gives the uniaxial test's elastic constants back at low confinement (issue 5, must-show 1:
+//!   gives the uniaxial test's elastic constants back at low confinement (checked in
 //!   `tests/elastic.rs`).
 //!
 //! 1. **Hydrostatic stage.** The lateral confinement and two platens, stress servos at σ3, load

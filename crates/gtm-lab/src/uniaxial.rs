@@ -1,4 +1,4 @@
-//! Uniaxial compression (UCS) protocol (physics.md §5) as a state machine over a [`Simulation`].
+//! Uniaxial compression (UCS) protocol (docs/physics.md §5) as a state machine over a [`Simulation`].
 //!
 //! * Two frictionless platens (plane walls normal to z) are put on the specimen's end faces and
 //!   approach at equal and opposite speeds: a linear velocity ramp over `ramp_steps`, then the

@@ -1,4 +1,4 @@
-//! Issue 5, must-show 1 — elastic consistency: with bond strengths so high that nothing breaks,
+//! Elastic consistency: with bond strengths so high that nothing breaks,
 //! Young's modulus and Poisson's ratio from the uniaxial test (platen gap, mid-height surface
 //! band) and from a triaxial test at 1 MPa agree, and so do the strain-gauge values of both.
 //!
@@ -37,7 +37,7 @@ fn uniaxial_and_low_confinement_triaxial_give_the_same_elastic_constants() {
         assert!(rel(eg(&t), eg(&u)) <= 0.02);
         match confinement {
             // Measured (seed 5): E +0.37 %, nu +0.48 %; gauges E +0.63 %, nu +0.75 %. The
-            // must-show's 2 % on both. (Seeds 1, 2, 3 give nu −4.0, +0.35, +0.30 %: on seed 1
+            // tolerance is 2 % on both. (Seeds 1, 2, 3 give nu −4.0, +0.35, +0.30 %: on seed 1
             // the hydrostatic stage closes 40-60 unbonded near-contacts, a real confinement
             // effect of this bonding; the linear specimen below has none.)
             Confinement::Membrane => {

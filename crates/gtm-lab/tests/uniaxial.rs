@@ -1,6 +1,6 @@
 //! The uniaxial and direct-tension protocols on a small flat-jointed cylinder (about 700 spheres):
 //! each loads, peaks, stops after the peak, and its analysis is consistent; and the energy balance
-//! through fracture (issue 16; docs/energy.md, "A break"). Runs in seconds.
+//! through fracture (docs/energy.md, "A break"). Runs in seconds.
 
 use gtm_contact::{BondStrength, FlatJointParams, Microstructure, ParallelBondParams};
 use gtm_core::material::Material;

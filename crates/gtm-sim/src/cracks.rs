@@ -1,4 +1,4 @@
-//! Crack records (physics.md §6): one record per bond or flat-joint element break.
+//! Crack records (docs/physics.md §6): one record per bond or flat-joint element break.
 
 use gtm_core::contact::BreakMode;
 

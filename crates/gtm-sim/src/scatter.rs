@@ -1,4 +1,4 @@
-//! Strength scatter (physics.md §2 notes): per-contact bond strengths drawn from normal
+//! Strength scatter (docs/physics.md §2 notes): per-contact bond strengths drawn from normal
 //! distributions, one draw per contact, deterministic from the seed.
 //!
 //! `σc ~ N(σ̄c, (cv_t σ̄c)²)`, `c ~ N(c̄, (cv_c c̄)²)`, with the mean taken from each contact's own

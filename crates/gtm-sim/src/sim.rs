@@ -1,4 +1,4 @@
-//! The [`Simulation`] and its cycle (architecture.md §2).
+//! The [`Simulation`] and its cycle (ARCHITECTURE.md, "The cycle").
 //!
 //! Each step: neighbour list (rebuilt only when a particle or a wall moved more than half the skin)
 //! → every contact of every law bucket computed in parallel from the state at the start of the

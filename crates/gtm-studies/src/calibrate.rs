@@ -1,4 +1,4 @@
-//! `cargo xtask calibrate`: the two-stage calibration of grain-texture.md.
+//! `cargo xtask calibrate`: the two-stage calibration of docs/grain-texture.md.
 //!
 //! * **Stage 1**, per mineral, on the single-mineral model ([`gtm_texture::single_mineral_specimen`]:
 //!   the rock's packing with every contact a flat joint of that mineral): the flat-joint
@@ -47,8 +47,8 @@ use crate::cases::{
 use crate::executor::{partition, Study, StudyCase};
 use crate::output::{num, write_text, Table};
 use anyhow::{anyhow, bail, Context, Result};
-use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_jobs::lab::{class_names, Protocol};
+use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_texture::{
     apply_texture, pack, single_mineral_specimen, PackedSpecimen, Rock, SpecimenSpec,
 };

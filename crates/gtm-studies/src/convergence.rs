@@ -29,8 +29,8 @@ use crate::cases::{
 use crate::executor::Study;
 use crate::output::{num, write_csv, write_text, Table};
 use anyhow::{anyhow, Result};
-use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_jobs::lab::Protocol;
+use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use std::path::Path;
 
 /// Version of this study's code (part of every key).

@@ -456,7 +456,7 @@ mod tests {
             .ends_with(format!("runs/{}.json", key_hex(s.key(&a).unwrap()))));
     }
 
-    /// Must-show 4: a study interrupted by a failing case resumes without redoing the finished
+    /// A study interrupted by a failing case resumes without redoing the finished
     /// cases; only the failed one runs again.
     #[test]
     fn an_interrupted_study_resumes_without_redoing_finished_cases() {

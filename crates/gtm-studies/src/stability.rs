@@ -1,4 +1,4 @@
-//! `cargo xtask stability`: the stability matrix of issue 6 on small, fast specimens.
+//! `cargo xtask stability`: the stability matrix on small, fast specimens.
 //!
 //! Every case is one test on a tiny textured specimen (6 × 12 mm, `R_min` 0.3 mm, about 800
 //! particles, seconds; see [`SpecimenSize::Tiny`]) with one thing pushed to an extreme:
@@ -46,7 +46,7 @@ use std::path::Path;
 pub const VERSION: u32 = 1;
 /// Largest relative energy-balance error of a stable run.
 ///
-/// Since a break books its exact energy drop (issue 16; docs/energy.md, "A break") the ledger
+/// Since a break books its exact energy drop (docs/energy.md, "A break") the ledger
 /// closes through fracture to about 2e-5 of the work on these specimens (measured, tiny size:
 /// 1.5e-5 to 3.7e-5 over the cases at time-step factor 0.5, 5.2e-5 at 1.0, 6.9e-5 at 1.2; small
 /// baseline 2.2e-5), where it was 1–4e-2 by the post-peak stop when a break booked the broken

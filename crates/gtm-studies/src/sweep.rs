@@ -16,7 +16,7 @@
 //! Written to `<results>/sweep-<name>[-<size>]/`: `cases.csv` (one row per case and seed),
 //! `summary.csv` (mean and spread per parameter value), the figures (`fig14.png`, `fig15.png`,
 //! `fig17.png`, `fig18.png`; `envelope.png` and `cracks.png` for `confining`) and `summary.md`
-//! (the tables, the paper's numbers and the trend checks of must-show 2).
+//! (the tables, the paper's numbers and the trend checks against the paper).
 
 use crate::cases::{
     lac_du_bonnet, run_lab_case, specimen_cache_dir, LabCase, LabOutcome, Protocols, SimOverrides,
@@ -25,9 +25,9 @@ use crate::cases::{
 use crate::executor::{partition, Failures, Study, StudyCase};
 use crate::output::{num, slope, write_csv, write_text, Stat, Table};
 use anyhow::{anyhow, Result};
-use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_jobs::lab::Protocol;
 use gtm_lab::{Confinement, EnvelopePoint, EnvelopeReport, TriaxialSettings};
+use gtm_plot::{colour, Legend, LinePlot, Panels, Series, SeriesStyle};
 use gtm_texture::Rock;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -449,7 +449,7 @@ fn markdown_summary(rows: &[Row], kind: SweepKind, keys: &[&str]) -> String {
     t.to_markdown()
 }
 
-/// A trend check of must-show 2.
+/// A trend check against the paper (the sign of a trend, or a range).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trend {
     /// What the paper says.
@@ -654,7 +654,7 @@ fn plot_of(title: &str, x: &str, y: &str, series: Vec<Series>) -> LinePlot {
     p
 }
 
-/// The paper's numbers: (x, UCS, TS) for the aspect-ratio study (validation.md §1.8).
+/// The paper's numbers: (x, UCS, TS) for the aspect-ratio study (docs/validation.md §1.8).
 const PAPER_AR: &[(f64, f64, f64)] = &[(1.0, 206.8, 9.8), (2.0, 201.3, 9.4), (3.0, 198.4, 9.1)];
 
 fn normalised(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
@@ -942,7 +942,7 @@ fn write_outputs(
         ],
     };
     md.push_str(&markdown_summary(rows, kind, keys));
-    md.push_str("\n## Trends against the paper (must-show 2)\n\n");
+    md.push_str("\n## Trends against the paper\n\n");
     let mut t = Table::new(&["paper", "model (means)", "verdict"]);
     for tr in trends(rows, kind) {
         t.push(vec![tr.claim, tr.model, tr.verdict]);

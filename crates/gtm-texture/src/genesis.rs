@@ -1,4 +1,4 @@
-//! Specimen genesis (physics.md §5, Potyondy & Cundall 2004 steps 1–3): a dense packing of
+//! Specimen genesis (docs/physics.md §5, Potyondy & Cundall 2004 steps 1–3): a dense packing of
 //! spheres, rearranged without friction, in a vessel at a low isotropic stress, without floaters.
 //!
 //! The procedure of [`pack`]:

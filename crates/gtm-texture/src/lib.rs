@@ -196,7 +196,7 @@ fn touching_pairs(p: &ParticleStore) -> Vec<[u32; 2]> {
     v
 }
 
-/// Texture a packed specimen (grain-texture.md steps 1, 3–7). The geometry is `packed.vessel`;
+/// Texture a packed specimen (docs/grain-texture.md steps 1, 3–7). The geometry is `packed.vessel`;
 /// of `spec` only the grain-shape overrides and the seed are used:
 ///
 /// 1. seeds ([`texture::place_seeds`]) → masks ([`texture::mask`]) → growth (the rock's
@@ -296,7 +296,7 @@ pub fn apply_texture(
     )
 }
 
-/// The single-mineral model of stage-1 calibration (grain-texture.md): the packing `packed`
+/// The single-mineral model of stage-1 calibration (docs/grain-texture.md): the packing `packed`
 /// made of mineral `m` of `rock` alone, one grain spanning the specimen, so that every contact
 /// is a flat joint with the mineral's `E_b`, `k_b`, μ_c, `σ_t,b`, `C_b`, `φ_b` (`N_r = 1`,
 /// `N_α = 3`), exactly as inside a grain of the textured specimen. The rock of the returned

@@ -1,4 +1,4 @@
-//! Mixed grain-boundary properties (Zhao et al. 2021, Eq. 7–8, as corrected in grain-texture.md
+//! Mixed grain-boundary properties (Zhao et al. 2021, Eq. 7–8, as corrected in docs/grain-texture.md
 //! step 6: `E_b,2` for the misprinted `E_p2`, and `α_μ` applied to the friction).
 
 use crate::rock::{Attenuation, MicroParams};
@@ -44,7 +44,7 @@ mod tests {
     use super::*;
     use crate::rock::{Rock, LAC_DU_BONNET_RON};
 
-    /// validation.md §1.4, "Derived, not in the paper": (pair, Ec GPa, kc, mu, sigma_t MPa,
+    /// docs/validation.md §1.4, "Derived, not in the paper": (pair, Ec GPa, kc, mu, sigma_t MPa,
     /// C MPa, phi deg), rounded as printed there.
     type Row = (
         &'static str,

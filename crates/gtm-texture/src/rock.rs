@@ -1,5 +1,5 @@
 //! Rock files: the RON description of a crystalline rock for the grain texture model
-//! (grain-texture.md "Inputs"; Zhao et al. 2021, Table 4).
+//! (docs/grain-texture.md "Inputs"; Zhao et al. 2021, Table 4).
 //!
 //! The file carries units in its field names (`volume_fraction_percent`, `seed_diameter_min_mm`,
 //! `effective_modulus_gpa`, `tensile_strength_mpa`, `friction_angle_deg`, ...). [`Rock::from_ron_str`]
@@ -130,7 +130,7 @@ pub struct Attenuation {
     pub alpha_phi: Real,
 }
 
-/// How gap balls join grains (grain-texture.md step 4; Zhao et al. 2021: "once a particle
+/// How gap balls join grains (docs/grain-texture.md step 4; Zhao et al. 2021: "once a particle
 /// belonging to a grain cluster contacts a gap ball ... the gap ball will be assigned the same
 /// group name ... This growth step is executed several times"). The paper does not say in which
 /// order a gap ball touching two grains is decided; the two readings are:

@@ -1,4 +1,4 @@
-//! Specimen statistics (grain-texture.md step 7) and a small symmetric 3×3 eigen solver.
+//! Specimen statistics (docs/grain-texture.md step 7) and a small symmetric 3×3 eigen solver.
 
 use gtm_core::{Real, Vec3};
 use serde::{Deserialize, Serialize};
@@ -206,7 +206,7 @@ pub struct ClassShare {
     pub percent: Real,
 }
 
-/// Statistics of a specimen (grain-texture.md step 7).
+/// Statistics of a specimen (docs/grain-texture.md step 7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SpecimenStats {
     /// Particles.

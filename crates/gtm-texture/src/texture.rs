@@ -1,4 +1,4 @@
-//! The grain texture model, steps 1 and 3–6 of grain-texture.md: grain seeds, ellipsoid masks,
+//! The grain texture model, steps 1 and 3–6 of docs/grain-texture.md: grain seeds, ellipsoid masks,
 //! growth, contact classes, mixed boundary properties and bond installation.
 
 use crate::genesis::Vessel;

@@ -180,7 +180,7 @@ fn floater_removal_on_request_leaves_none() {
     );
 }
 
-/// Issue 13: the seeds are a packing (solid fraction of the seed spheres about that of a
+/// The seeds are a packing (solid fraction of the seed spheres about that of a
 /// jammed packing, not the 0.3–0.4 where random insertion jams), so each grain grows to about
 /// its drawn seed size: the mean equivalent diameter of every mineral with at least 3 grains lies
 /// in its seed range widened by 15 %.
@@ -291,7 +291,7 @@ fn installation_gap_bonds_near_touching_pairs() {
     assert!(e.contains("packing.installation_gap_ratio"), "{e}");
 }
 
-/// Must-show 6, second half: another seed gives another specimen (new packing and new texture)
+/// Another seed gives another specimen (new packing and new texture)
 /// whose statistics agree within stated tolerances: particle count within 3 %, porosity within
 /// 0.01, coordination number within 0.2, every mineral fraction within 4 percentage points of
 /// its target (a 12 mm box holds only ~20 grains of 2–6 mm seeds; the 2-point criterion of the
@@ -375,7 +375,7 @@ fn bad_specs_are_errors() {
     assert!(e.contains("spec.vessel.diameter_m"), "{e}");
 }
 
-/// Paper specimen, must-show 1-4 (minutes of CPU; run the example for the table).
+/// Paper specimen: grain sizes, inter-grain share, aspect ratios and porosity (minutes of CPU; run the example for the table).
 #[test]
 #[ignore = "25 x 50 mm specimen: minutes of CPU; see examples/specimen_stats.rs"]
 fn paper_specimen() {

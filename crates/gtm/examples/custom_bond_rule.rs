@@ -39,14 +39,20 @@ impl BondRule for MixedBonds {
         if r1.max(r2) > 4.0 * r1.min(r2) {
             return Err(GtmError::invalid(
                 "radius ratio",
-                format!("{:.2} (particles {} and {})", r1.max(r2) / r1.min(r2), c.i, c.j),
+                format!(
+                    "{:.2} (particles {} and {})",
+                    r1.max(r2) / r1.min(r2),
+                    c.i,
+                    c.j
+                ),
                 "this rule bonds radius ratios up to 4",
             ));
         }
         if r1 < self.small_radius_m && r2 < self.small_radius_m {
             let area = std::f64::consts::PI * r1.min(r2).powi(2);
             let (tensile, shear) = self.contact_bond_strength_pa;
-            let bond = ContactBondParams::ball_ball(c.linear, r1, r2, tensile * area, shear * area)?;
+            let bond =
+                ContactBondParams::ball_ball(c.linear, r1, r2, tensile * area, shear * area)?;
             Ok(Some((BondChoice::ContactBond(bond), 0)))
         } else {
             let joint = FlatJointParams::ball_ball(&self.joint, r1, r2)?;

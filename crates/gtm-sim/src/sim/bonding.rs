@@ -94,7 +94,7 @@ impl BondBuckets {
 }
 
 impl Simulation {
-    /// Install bonds (physics.md §5 step 4): every particle–particle contact whose gap is at or
+    /// Install bonds (docs/physics.md §5 step 4): every particle–particle contact whose gap is at or
     /// below `installation_gap` \[m\] is offered to `rule` ([`BondRule`]), which returns the bond
     /// to install and its class tag, or `None` to leave the contact frictional. A chosen contact
     /// leaves the frictional bucket (its linear force is kept by a parallel bond or a contact
