@@ -10,7 +10,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gtm_core::{Real, Vec3};
-use gtm_geom::samples::relaxed_box_packing;
+use gtm_geom::reference_packings::relaxed_box_packing;
 use gtm_geom::{space_filling_order, BroadPhaseKind, NeighbourList};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -20,7 +20,7 @@ const MM: Real = 1e-3;
 const SKIN: Real = 0.05 * MM;
 const SWEEPS: usize = 150;
 
-/// The reference packing (`gtm_geom::samples::relaxed_box_packing`, seed 42, `SWEEPS` sweeps).
+/// The reference packing (`gtm_geom::reference_packings::relaxed_box_packing`, seed 42, `SWEEPS` sweeps).
 fn packing() -> (Vec<Vec3>, Vec<Real>) {
     let t0 = Instant::now();
     let size = Vec3::new(25.0, 25.0, 50.0) * MM;

@@ -4,7 +4,7 @@
 //!   broad phases ([`BroadPhaseKind::ParryBvh`], parry3d-f64's `Bvh`; [`BroadPhaseKind::CellGrid`],
 //!   a uniform cell grid) that return identical, sorted candidate lists; the reference
 //!   [`brute_force_pairs`]; and [`space_filling_order`] for cache-friendly particle ordering.
-//! * [`samples`]: the reference relaxed packing used by benchmarks and tests.
+//! * [`reference_packings`]: the reference relaxed packing used by benchmarks and tests.
 //! * [`walls`]: plane and cylinder walls as contact partners ([`WallShape`], [`WallGeometry`],
 //!   [`wall_candidates`]).
 //!
@@ -14,7 +14,7 @@
 #![warn(missing_docs)]
 
 pub mod neighbour;
-pub mod samples;
+pub mod reference_packings;
 pub mod walls;
 
 pub use neighbour::{

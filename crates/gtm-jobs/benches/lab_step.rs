@@ -25,7 +25,7 @@ use gtm_io::particles_csv::{read_particles_csv, write_particles_csv};
 use gtm_jobs::lab::specimen_cached;
 use gtm_lab::{LabTest, StressArea, UniaxialRun, UniaxialSettings};
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
-use gtm_sim::samples::relaxed_box_packing;
+use gtm_sim::reference_packings::relaxed_box_packing;
 use gtm_sim::{BondChoice, Simulation};
 use gtm_texture::rock::LAC_DU_BONNET_RON;
 use gtm_texture::{Rock, SpecimenSpec, Vessel};

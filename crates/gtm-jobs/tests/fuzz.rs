@@ -186,7 +186,8 @@ fn pvd_check() -> Arc<Check> {
 /// walls, contacts and a few cracks: the richest checkpoint.
 fn bonded_checkpoint() -> Vec<u8> {
     let size = Vec3::new(3.0, 3.0, 6.0) * 1e-3;
-    let (pos, rad) = gtm_geom::samples::relaxed_box_packing(220, size, 0.25e-3, 0.4e-3, 9, 30);
+    let (pos, rad) =
+        gtm_geom::reference_packings::relaxed_box_packing(220, size, 0.25e-3, 0.4e-3, 9, 30);
     let axis = Vec3::new(1.5e-3, 1.5e-3, 0.0);
     let mut p = ParticleStore::new();
     for (x, r) in pos.iter().zip(&rad) {

@@ -4,12 +4,14 @@
 //! keeps every value here; a deliberate change of the physics updates them and says why in the
 //! commit. Run with `GTM_GOLDEN_PRINT=1` to print the current values.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use gtm_jobs::lab::{class_names, run_test_in_dir, run_ucs_job, LabJob, Protocol, RunRecord};
 use gtm_lab::{ReportOptions, TensionSettings, UniaxialSettings};
-use gtm_texture::rock::LAC_DU_BONNET_RON;
-use gtm_texture::{Rock, SpecimenSpec, Vessel};
+use gtm_texture::{SpecimenSpec, Vessel};
+
+mod support;
+use support::{temp_dir, tiny_rock};
 
 fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -22,27 +24,6 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
 
 fn file_hash(p: &Path) -> u64 {
     fnv(std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let p = std::env::temp_dir().join(format!("gtm-golden-{tag}-{}-{nanos}", std::process::id()));
-    std::fs::create_dir_all(&p).unwrap();
-    p
-}
-
-/// Lac du Bonnet with `R_min` 0.2 mm and grain seeds of 1–1.5 mm (as `tests/lab.rs`).
-fn tiny_rock() -> Rock {
-    let mut r = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
-    r.packing.radius_min = 0.2e-3;
-    for m in &mut r.minerals {
-        m.seed_diameter_min = 1.0e-3;
-        m.seed_diameter_max = 1.5e-3;
-    }
-    r
 }
 
 #[test]

@@ -16,30 +16,10 @@ use gtm_lab::{
     BrazilianSettings, ReportOptions, TensionSettings, TestReport, TriaxialSettings,
     UniaxialSettings,
 };
-use gtm_texture::rock::LAC_DU_BONNET_RON;
-use gtm_texture::{Rock, SpecimenSpec, Vessel};
+use gtm_texture::{SpecimenSpec, Vessel};
 
-/// A fresh directory under the system temp dir.
-fn temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let p = std::env::temp_dir().join(format!("gtm-io-lab-{tag}-{}-{nanos}", std::process::id()));
-    std::fs::create_dir_all(&p).unwrap();
-    p
-}
-
-/// Lac du Bonnet with `R_min` 0.2 mm and grain seeds of 1–1.5 mm.
-fn tiny_rock() -> Rock {
-    let mut r = Rock::from_ron_str(LAC_DU_BONNET_RON, "lac_du_bonnet.ron").unwrap();
-    r.packing.radius_min = 0.2e-3;
-    for m in &mut r.minerals {
-        m.seed_diameter_min = 1.0e-3;
-        m.seed_diameter_max = 1.5e-3;
-    }
-    r
-}
+mod support;
+use support::{temp_dir, tiny_rock};
 
 fn cylinder() -> SpecimenSpec {
     SpecimenSpec::new(

@@ -367,7 +367,8 @@ mod tests {
     /// About 60 loose spheres in a 3 × 3 × 6 mm box (nothing is stepped).
     fn specimen() -> Simulation {
         let size = Vec3::new(3.0, 3.0, 6.0) * 1e-3;
-        let (pos, rad) = gtm_sim::samples::relaxed_box_packing(60, size, 0.3e-3, 0.45e-3, 3, 10);
+        let (pos, rad) =
+            gtm_sim::reference_packings::relaxed_box_packing(60, size, 0.3e-3, 0.45e-3, 3, 10);
         let p = benchmark_particles(&pos, &rad, false);
         Simulation::new(p, vec![benchmark_granite()], vec![], SimSettings::default()).unwrap()
     }

@@ -15,7 +15,7 @@ use gtm_lab::{
     Protocol, TensionRun, TriaxialRun, TriaxialSettings,
 };
 use gtm_lab::{LabTest, StressArea, StressBasis, UniaxialRun, UniaxialSettings};
-use gtm_sim::samples::relaxed_box_packing;
+use gtm_sim::reference_packings::relaxed_box_packing;
 use gtm_sim::{BondChoice, SimSettings, Simulation};
 
 const MM: f64 = 1e-3;

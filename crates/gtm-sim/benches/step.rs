@@ -1,5 +1,5 @@
 //! Contact-kernel and full-step benchmarks on the 36,500-sphere packing (radii uniform in
-//! 0.35–0.58 mm, 25 × 25 × 50 mm box, `gtm_sim::samples::relaxed_box_packing`, seed 42).
+//! 0.35–0.58 mm, 25 × 25 × 50 mm box, `gtm_sim::reference_packings::relaxed_box_packing`, seed 42).
 //!
 //! * `kernel/{linear,parallel_bond,flat_joint_1x3}`: [`Simulation::compute_forces`] (every
 //!   bucket's force pass and the gather, nothing moves) with all overlapping pairs frictional,
@@ -15,7 +15,7 @@ use gtm_contact::{BondStrength, FlatJointParams, ParallelBondParams};
 use gtm_core::particles::ParticleStore;
 use gtm_core::Vec3;
 use gtm_sim::reference::{benchmark_granite, benchmark_settings};
-use gtm_sim::samples::relaxed_box_packing;
+use gtm_sim::reference_packings::relaxed_box_packing;
 use gtm_sim::{BondCandidate, BondChoice, Simulation};
 use std::time::Duration;
 

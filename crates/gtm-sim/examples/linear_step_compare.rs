@@ -13,7 +13,7 @@ fn main() {
     let n = 36_500;
     let size = Vec3::new(25.0, 25.0, 50.0) * mm;
     let (pos, radius) =
-        gtm_geom::samples::relaxed_box_packing(n, size, 0.35 * mm, 0.58 * mm, 42, 150);
+        gtm_geom::reference_packings::relaxed_box_packing(n, size, 0.35 * mm, 0.58 * mm, 42, 150);
     let mut p = ParticleStore::new();
     for (x, r) in pos.iter().zip(&radius) {
         p.push(*x, *r, 2650.0, 0).unwrap();

@@ -18,7 +18,7 @@ pub mod wall;
 pub use cracks::{BondLaw, BreakCounts, CrackRecord};
 pub use energy::EnergyLedger;
 /// The reference relaxed packing (re-exported from `gtm-geom`).
-pub use gtm_geom::samples;
+pub use gtm_geom::reference_packings;
 pub use laws::{BondCounts, MemoryUse, StoredBond};
 pub use scatter::StrengthScatter;
 pub use sim::{

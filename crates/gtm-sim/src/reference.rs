@@ -33,12 +33,12 @@ pub fn benchmark_settings() -> SimSettings {
 
 /// The reference box packing of `n` spheres: radii uniform in 0.35–0.58 mm in a
 /// 25 × 25 × 50 mm box scaled by `(n / 36,500)^(1/3)` (the paper's specimen volume for 36,500
-/// spheres), [`crate::samples::relaxed_box_packing`] with seed 42 and 150 relaxation sweeps.
+/// spheres), [`crate::reference_packings::relaxed_box_packing`] with seed 42 and 150 relaxation sweeps.
 /// Centres and radii \[m\].
 pub fn benchmark_box_packing(n: usize) -> (Vec<gtm_core::Vec3>, Vec<Real>) {
     const MM: Real = 1e-3;
     let scale = (n as Real / 36_500.0).cbrt();
-    crate::samples::relaxed_box_packing(
+    crate::reference_packings::relaxed_box_packing(
         n,
         gtm_core::Vec3::new(25.0, 25.0, 50.0) * MM * scale,
         0.35 * MM,

@@ -51,7 +51,7 @@ pub(crate) mod test_util {
     use gtm_core::material::Material;
     use gtm_core::particles::ParticleStore;
     use gtm_core::Vec3;
-    use gtm_sim::samples::relaxed_box_packing;
+    use gtm_sim::reference_packings::relaxed_box_packing;
     use gtm_sim::{SimSettings, Simulation};
 
     pub use gtm_io::test_util::TempDir;

@@ -271,7 +271,8 @@ mod tests {
     /// A flat-jointed cylinder of about 150 particles (3 x 6 mm).
     fn cylinder() -> Simulation {
         let size = Vec3::new(3.0, 3.0, 6.0) * 1e-3;
-        let (pos, rad) = gtm_geom::samples::relaxed_box_packing(220, size, 0.25e-3, 0.4e-3, 9, 30);
+        let (pos, rad) =
+            gtm_geom::reference_packings::relaxed_box_packing(220, size, 0.25e-3, 0.4e-3, 9, 30);
         let axis = Vec3::new(1.5e-3, 1.5e-3, 0.0);
         let mut p = ParticleStore::new();
         for (x, r) in pos.iter().zip(&rad) {
