@@ -723,6 +723,12 @@ pub fn run_envelope_job(
     let _lock = RunLock::acquire(&job.out_dir)?;
     let (specimen, cache) = job.specimen(progress)?;
     let names = class_names(&specimen.classes);
+    // The triaxial tests need a cylinder of particles whatever the stress area; checked first so
+    // that a particle file that is not one is refused before the uniaxial test, with the
+    // triaxial test's reason (the envelope job has no stress-area choice to offer).
+    if !confined.is_empty() {
+        job.check_area(&Protocol::Triaxial(*triaxial), &specimen)?;
+    }
     let p = Protocol::Uniaxial(*uniaxial);
     job.check_area(&p, &specimen)?;
     let dir = job.out_dir.join("ucs");

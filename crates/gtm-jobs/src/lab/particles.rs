@@ -156,14 +156,25 @@ pub fn check_round(
     if e.radius.is_finite() && e.radius > 0.0 && reach >= e.radius - 2.0 * e.r_max {
         return Ok(());
     }
+    let (value, what) = if field == "stress_area" {
+        (
+            "auto".to_string(),
+            "the automatic stress area cannot be determined",
+        )
+    } else {
+        (
+            source.display().to_string(),
+            "the confining cylinder cannot be fitted",
+        )
+    };
     Err(GtmError::invalid(
         field,
-        "auto",
+        value,
         format!(
-            "the automatic stress area cannot be determined on {}: its particles reach the outer \
-             radius max(rho + r) = {:.4} mm about the z axis in some directions but only {:.4} mm \
-             in others (less than that radius minus two particle radii), so they do not form a \
-             cylinder about z and pi R0^2 would be wrong; {advice}",
+            "{what} on {}: its particles reach the outer radius max(rho + r) = {:.4} mm about the \
+             z axis in some directions but only {:.4} mm in others (less than that radius minus \
+             two particle radii), so they do not form a cylinder about z and pi R0^2 would be \
+             wrong; {advice}",
             source.display(),
             e.radius * 1e3,
             reach * 1e3
@@ -287,6 +298,23 @@ mod tests {
             e.contains("stress_area")
                 && e.contains("cannot be determined")
                 && e.ends_with("give the area)"),
+            "{e}"
+        );
+        // For a test that takes no area (triaxial, and the envelope job whose triaxial tests
+        // need the cylinder) the error names the particle file, not a stress area.
+        let e = check_round(
+            &store(&square),
+            Path::new("box.csv"),
+            "particles.path",
+            "needs a cylinder of particles",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("`particles.path`: box.csv")
+                && e.contains("confining cylinder cannot be fitted")
+                && !e.contains("stress")
+                && e.ends_with("needs a cylinder of particles)"),
             "{e}"
         );
     }
