@@ -1,11 +1,11 @@
 //! The bonded laws of the simulation, registered in one place.
 //!
-//! [`bonded_laws!`] at the bottom of this file lists every bonded law with the name of its
+//! `bonded_laws!` at the bottom of this file lists every bonded law with the name of its
 //! bucket and of its counters. From that list come [`BondLaw`], [`BondChoice`], [`BondCounts`],
 //! [`BreakCounts`], [`MemoryUse`], the bucket set [`BondBuckets`] and the bucket of each law
 //! ([`StoredBond`]); every pass over the bonded buckets that is not hot (output offsets, the
 //! gather index, time-step stiffness, forces, breaks, strengths, installation, memory use,
-//! checkpoint checks) visits them through [`BondVisitor`] / [`BondVisitorMut`] in the listed
+//! checkpoint checks) visits them through `BondVisitor` / `BondVisitorMut` in the listed
 //! order. The force pass inside each bucket stays generic over the law (static dispatch).
 //!
 //! **A new bonded law** is its own file in `gtm-contact` (the kernel with
@@ -28,7 +28,7 @@ pub(crate) type NewContact<L> = (
 );
 
 /// A bonded law the simulation stores: its tag in crack records and break counts, and its
-/// bucket in [`BondBuckets`]. Implemented by [`bonded_laws!`] for every registered law.
+/// bucket in [`BondBuckets`]. Implemented by `bonded_laws!` for every registered law.
 pub trait StoredBond: BondedLaw + Sized {
     /// The law in crack records and break counts.
     const LAW: BondLaw;

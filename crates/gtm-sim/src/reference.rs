@@ -1,5 +1,5 @@
 //! The material and run settings of the reference benchmark packings (the relaxed box packings
-//! of [`crate::samples`]), shared by the benchmarks and the profiling examples so that they all
+//! of [`crate::reference_packings`]), shared by the benchmarks and the profiling examples so that they all
 //! measure the same scene.
 
 use gtm_core::material::Material;

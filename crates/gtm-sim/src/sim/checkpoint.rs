@@ -31,9 +31,9 @@ impl Simulation {
     /// Restore a simulation from [`Simulation::checkpoint`] bytes.
     ///
     /// # Errors
-    /// [`GtmError::Parse`] (file `checkpoint`) when the bytes are not a checkpoint of this
+    /// [`GtmError::Parse`](gtm_core::GtmError::Parse) (file `checkpoint`) when the bytes are not a checkpoint of this
     /// version, are truncated or damaged (checksum) or do not decode;
-    /// [`GtmError::InvalidInput`] naming the place (`checkpoint: fjoint.pairs[3]`) when the
+    /// [`GtmError::InvalidInput`](gtm_core::GtmError::InvalidInput) naming the place (`checkpoint: fjoint.pairs[3]`) when the
     /// decoded state is inconsistent (an index out of range, arrays of different lengths, a
     /// NaN, an invalid parameter); the errors of the time-step check.
     pub fn from_checkpoint(bytes: &[u8]) -> Result<Self> {
