@@ -822,7 +822,13 @@ pub fn run_specimen_job(job: &LabJob, progress: &mut ProgressFn) -> Result<Speci
         },
     )?;
     files::write_specimen_vtu(tmp, &specimen.sim)?;
-    plots::cross_section(&tmp.join("cross_section.png"), &specimen.sim, &job.rock)?;
+    // The particles of a particle file are all one mineral of the rock, stored as mineral 0 of
+    // the single-mineral rock they were bonded with: colour and name them as that mineral.
+    let shown = match &job.particles {
+        Some(pf) => job.rock.single_mineral(pf.mineral)?,
+        None => job.rock.clone(),
+    };
+    plots::cross_section(&tmp.join("cross_section.png"), &specimen.sim, &shown)?;
     if !specimen.stats.grains.is_empty() {
         plots::grain_size_histogram(&tmp.join("grain_sizes.png"), &specimen.stats)?;
     }
