@@ -273,8 +273,9 @@ impl NeighbourList {
         }
         let half = 0.5 * self.skin;
         let lim = half * half;
-        // A NaN displacement also counts as moved.
-        pos.iter().zip(&self.ref_pos).any(|(&p, &q)| {
+        // Checked every step of a simulation: in parallel (the answer is a boolean, the same for
+        // any thread count). A NaN displacement also counts as moved.
+        pos.par_iter().zip(self.ref_pos.par_iter()).any(|(&p, &q)| {
             let d2 = (p - q).length_squared();
             d2 > lim || d2.is_nan()
         })
