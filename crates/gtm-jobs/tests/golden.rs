@@ -7,11 +7,10 @@
 use std::path::Path;
 
 use gtm_jobs::lab::{class_names, run_test_in_dir, run_ucs_job, LabJob, Protocol, RunRecord};
-use gtm_lab::{ReportOptions, TensionSettings, UniaxialSettings};
-use gtm_texture::{SpecimenSpec, Vessel};
+use gtm_lab::ReportOptions;
 
 mod support;
-use support::{temp_dir, tiny_rock};
+use support::{fast_tension, fast_ucs, temp_dir, tiny_cylinder, tiny_rock};
 
 fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -29,21 +28,13 @@ fn file_hash(p: &Path) -> u64 {
 #[test]
 fn tiny_specimen_and_tests_are_bit_for_bit_the_recorded_ones() {
     let root = temp_dir("run");
-    let spec = SpecimenSpec::new(
-        Vessel::Cylinder {
-            diameter_m: 3e-3,
-            height_m: 6e-3,
-        },
-        5,
+    let job = LabJob::new(
+        tiny_rock(),
+        "test:tiny",
+        tiny_cylinder(5),
+        &root.join("ucs"),
     );
-    let job = LabJob::new(tiny_rock(), "test:tiny", spec, &root.join("ucs"));
-    let ucs = UniaxialSettings {
-        platen_speed_m_s: 0.05,
-        ramp_steps: 500,
-        max_steps: 300_000,
-        ..Default::default()
-    };
-    let run = run_ucs_job(&job, &ucs, &mut |_| {}).unwrap();
+    let run = run_ucs_job(&job, &fast_ucs(), &mut |_| {}).unwrap();
     let r = &run.report;
 
     let specimen = gtm_texture::generate(&job.rock, &job.spec, &mut |_, _| {}).unwrap();
@@ -63,13 +54,7 @@ fn tiny_specimen_and_tests_are_bit_for_bit_the_recorded_ones() {
     let names = class_names(&specimen.classes);
     let rec: RunRecord =
         ron::from_str(&std::fs::read_to_string(run.dir.join("run.ron")).unwrap()).unwrap();
-    let tension = Protocol::DirectTension(TensionSettings {
-        grip_thickness_m: 1.0e-3,
-        grip_speed_m_s: 0.05,
-        ramp_steps: 500,
-        max_steps: 300_000,
-        ..Default::default()
-    });
+    let tension = Protocol::DirectTension(fast_tension());
     let tdir = root.join("tension");
     let t = run_test_in_dir(
         &specimen.sim,

@@ -12,33 +12,11 @@ use gtm_jobs::lab::{
     run_triaxial_job, run_ucs_job, specimen_cached, triaxial_dir_name, CacheOutcome, Checkpointing,
     LabJob, LabProgress, Protocol, RunRecord, CRACKS_CSV_HEADER, HISTORY_CRACK_COLUMNS,
 };
-use gtm_lab::{
-    BrazilianSettings, ReportOptions, TensionSettings, TestReport, TriaxialSettings,
-    UniaxialSettings,
-};
+use gtm_lab::{BrazilianSettings, ReportOptions, TestReport, TriaxialSettings, UniaxialSettings};
 use gtm_texture::{SpecimenSpec, Vessel};
 
 mod support;
-use support::{temp_dir, tiny_rock};
-
-fn cylinder() -> SpecimenSpec {
-    SpecimenSpec::new(
-        Vessel::Cylinder {
-            diameter_m: 3e-3,
-            height_m: 6e-3,
-        },
-        3,
-    )
-}
-
-fn fast_ucs() -> UniaxialSettings {
-    UniaxialSettings {
-        platen_speed_m_s: 0.05,
-        ramp_steps: 500,
-        max_steps: 300_000,
-        ..Default::default()
-    }
-}
+use support::{fast_tension, fast_ucs, temp_dir, tiny_cylinder, tiny_rock};
 
 fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -146,7 +124,12 @@ fn check_run_dir(dir: &Path, report: &TestReport) {
 fn ucs_job_and_tension_write_consistent_run_directories() {
     let root = temp_dir("ucs");
     let cache = root.join("cache");
-    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("ucs"));
+    let mut job = LabJob::new(
+        tiny_rock(),
+        "test:tiny",
+        tiny_cylinder(3),
+        &root.join("ucs"),
+    );
     job.cache_dir = Some(cache.clone());
     job.crack_frames = 4;
     let mut events = 0usize;
@@ -182,13 +165,7 @@ fn ucs_job_and_tension_write_consistent_run_directories() {
 
     // Direct tension on the same specimen through the core function.
     let names = class_names(&s.classes);
-    let tension = Protocol::DirectTension(TensionSettings {
-        grip_thickness_m: 1.0e-3,
-        grip_speed_m_s: 0.05,
-        ramp_steps: 500,
-        max_steps: 300_000,
-        ..Default::default()
-    });
+    let tension = Protocol::DirectTension(fast_tension());
     let rec: RunRecord =
         ron::from_str(&std::fs::read_to_string(run.dir.join("run.ron")).unwrap()).unwrap();
     let dir = root.join("tension");
@@ -226,7 +203,12 @@ type JobFn<'a> =
 /// removed the checkpoint and cleared away a staging directory of a killed process.
 fn kill_and_resume(tag: &str, run_dir: &dyn Fn(&Path) -> PathBuf, run: JobFn, other: JobFn) {
     let root = temp_dir(tag);
-    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &root.join("whole"));
+    let mut job = LabJob::new(
+        tiny_rock(),
+        "test:tiny",
+        tiny_cylinder(3),
+        &root.join("whole"),
+    );
     job.cache_dir = Some(root.join("cache"));
     job.crack_frames = 2;
     let whole = run(&job, &mut |_| {}).unwrap();
@@ -361,7 +343,7 @@ fn brazilian_job_loads_a_generated_disc_across_its_axis() {
 fn specimen_job_writes_its_files_and_refuses_a_foreign_directory() {
     let root = temp_dir("spec");
     let out = root.join("specimen");
-    let mut job = LabJob::new(tiny_rock(), "test:tiny", cylinder(), &out);
+    let mut job = LabJob::new(tiny_rock(), "test:tiny", tiny_cylinder(3), &out);
     job.cache_dir = Some(root.join("cache"));
     let run = run_specimen_job(&job, &mut |_| {}).unwrap();
     for f in [
