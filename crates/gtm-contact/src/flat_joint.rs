@@ -1043,7 +1043,9 @@ pub struct FlatJoint;
 /// The kernel behind [`ContactLaw`] (its one public name).
 impl FlatJoint {
     /// The force-displacement update of docs/physics.md §3 (see the module docs). The geometric gap
-    /// `g.gap` is not used: the surface gap is carried incrementally.
+    /// `g.gap` is not used: the surface gap is carried incrementally. Inlined into the force
+    /// pass (the intact path is short); the damaged path is a call.
+    #[inline(always)]
     fn update(
         p: &FlatJointParams,
         g: &ContactGeometry,

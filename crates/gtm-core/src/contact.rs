@@ -63,8 +63,11 @@ impl ContactFrame {
 
     /// Carry the frame to a new normal `n_new` (unit) and spin it about `n_new` by `spin` radians.
     ///
-    /// Step (i): the minimal rotation that takes `n` to `n_new` (axis `n × n_new`), applied to `s`
-    /// with Rodrigues' formula `v' = v c + k × v + k (k·v)/(1 + c)`, `k = n × n_new`, `c = n·n_new`.
+    /// Step (i): the minimal rotation that takes `n` to `n_new` (axis `n × n_new`), applied to `s`.
+    /// Rodrigues' formula `v' = v c + k × v + k (k·v)/(1 + c)`, `k = n × n_new`, `c = n·n_new`,
+    /// reduces for a vector `v ⊥ n` (as `s` is) to the parallel transport
+    /// `v' = v − (v·n_new)/(1 + c) (n + n_new)`, which is what is evaluated (the same rotation
+    /// with half the arithmetic).
     /// Step (ii): rotate `s` about `n_new` by `spin` = `½(ω1 + ω2)·n Δt`.
     /// `s` is re-orthonormalised against `n_new` so that round-off does not accumulate.
     #[inline(always)]
@@ -76,10 +79,9 @@ impl ContactFrame {
     /// carried frame is built from `n` and `s` alone).
     #[inline(always)]
     pub fn carry(n: Vec3, s_old: Vec3, n_new: Vec3, spin: Real) -> ContactFrame {
-        let k = n.cross(n_new);
         let c = n.dot(n_new);
         let mut s = if c > -1.0 + 1e-12 {
-            s_old * c + k.cross(s_old) + k * (k.dot(s_old) / (1.0 + c))
+            s_old - (n + n_new) * (s_old.dot(n_new) / (1.0 + c))
         } else {
             // Normal reversed (cannot happen for a physical contact within one step): rebuild.
             Self::from_normal(n_new).s
@@ -221,13 +223,37 @@ pub fn relative_motion(
 ) -> RelativeMotion {
     let u1 = p1.v + p1.w.cross(xc - p1.x);
     let u2 = p2.v + p2.w.cross(xc - p2.x);
-    let du = (u2 - u1) * dt;
-    let dth = (p2.w - p1.w) * dt;
-    RelativeMotion {
-        dn: du.dot(f.n),
-        ds: f.to_plane(du),
-        dtwist: dth.dot(f.n),
-        dbend: f.to_plane(dth),
+    RelativeMotion::in_frame(f, (u2 - u1) * dt, (p2.w - p1.w) * dt)
+}
+
+/// [`relative_motion`] for a contact whose point lies on the normal line of both pieces: with
+/// `x_c − x1 = a1 n` and `x_c − x2 = −a2 n` (ball–ball: `a_i = R_i + g/2`; a wall's own point
+/// is the contact point, `a2 = 0`), `ω1 × (x_c − x1) = a1 ω1 × n` and `ω2 × (x_c − x2) = −a2 ω2 × n`,
+/// so `Δu = [(v2 − v1) − (a1 ω1 + a2 ω2) × n] Δt` with one cross product instead of two
+/// (the same relative motion to rounding), `Δθ = (ω2 − ω1) Δt`.
+#[inline(always)]
+pub fn relative_motion_on_normal(
+    f: &ContactFrame,
+    a1: Real,
+    a2: Real,
+    p1: &PieceKinematics,
+    p2: &PieceKinematics,
+    dt: Real,
+) -> RelativeMotion {
+    let du = ((p2.v - p1.v) - (p1.w * a1 + p2.w * a2).cross(f.n)) * dt;
+    RelativeMotion::in_frame(f, du, (p2.w - p1.w) * dt)
+}
+
+impl RelativeMotion {
+    /// The increments `Δu`, `Δθ` (global components) in the local frame `f`.
+    #[inline(always)]
+    fn in_frame(f: &ContactFrame, du: Vec3, dth: Vec3) -> Self {
+        RelativeMotion {
+            dn: du.dot(f.n),
+            ds: f.to_plane(du),
+            dtwist: dth.dot(f.n),
+            dbend: f.to_plane(dth),
+        }
     }
 }
 
@@ -443,5 +469,68 @@ mod tests {
         let du = f.from_plane(k.ds);
         assert_abs_diff_eq!(du, Vec3::new(0.0, 0.0, 1.0), epsilon = 1e-15);
         assert_abs_diff_eq!(f.from_plane(k.dbend), Vec3::Y, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn relative_motion_on_normal_agrees_with_the_general_form() {
+        // Two spheres of radii 0.7 and 1.3 with an overlap: x_c = x1 + (R1 + g/2) n.
+        let (r1, r2) = (0.7, 1.3);
+        let x1 = Vec3::new(0.1, -0.2, 0.3);
+        let n = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let gap = -0.01;
+        let x2 = x1 + n * (r1 + r2 + gap);
+        let xc = x1 + n * (r1 + 0.5 * gap);
+        let f = ContactFrame::from_normal(n);
+        let p1 = PieceKinematics {
+            x: x1,
+            v: Vec3::new(0.4, 1.1, -0.7),
+            w: Vec3::new(-3.0, 2.0, 5.0),
+        };
+        let p2 = PieceKinematics {
+            x: x2,
+            v: Vec3::new(-0.2, 0.3, 0.9),
+            w: Vec3::new(1.5, -4.0, 0.5),
+        };
+        let a = relative_motion(&f, xc, &p1, &p2, 1e-3);
+        let b = relative_motion_on_normal(&f, r1 + 0.5 * gap, r2 + 0.5 * gap, &p1, &p2, 1e-3);
+        assert_abs_diff_eq!(a.dn, b.dn, epsilon = 1e-16);
+        assert_abs_diff_eq!(a.ds, b.ds, epsilon = 1e-16);
+        assert_abs_diff_eq!(a.dtwist, b.dtwist, epsilon = 1e-16);
+        assert_abs_diff_eq!(a.dbend, b.dbend, epsilon = 1e-16);
+        // The spin terms matter: without them the shear increment differs.
+        let c = relative_motion_on_normal(&f, 0.0, 0.0, &p1, &p2, 1e-3);
+        assert!((a.ds - c.ds).length() > 1e-4);
+        // A wall (piece 2 at the contact point, not spinning): a2 = 0.
+        let pw = PieceKinematics {
+            x: xc,
+            v: Vec3::new(0.0, 0.0, -0.02),
+            w: Vec3::ZERO,
+        };
+        let a = relative_motion(&f, xc, &p1, &pw, 1e-3);
+        let b = relative_motion_on_normal(&f, r1 + 0.5 * gap, 0.0, &p1, &pw, 1e-3);
+        assert_abs_diff_eq!(a.ds, b.ds, epsilon = 1e-16);
+        assert_abs_diff_eq!(a.dn, b.dn, epsilon = 1e-16);
+    }
+
+    #[test]
+    fn parallel_transport_is_the_rodrigues_rotation() {
+        // For s ⊥ n the transport v − (v·m)/(1 + c)(n + m) is the minimal rotation n → m.
+        let n = Vec3::new(0.2, 0.9, -0.4).normalize();
+        let f0 = ContactFrame::from_normal(n);
+        for m in [
+            Vec3::new(0.25, 0.88, -0.41).normalize(),
+            Vec3::new(-0.6, 0.5, 0.6).normalize(),
+            Vec3::new(0.9, -0.1, 0.2).normalize(),
+        ] {
+            let k = n.cross(m);
+            let c = n.dot(m);
+            let rodrigues = f0.s * c + k.cross(f0.s) + k * (k.dot(f0.s) / (1.0 + c));
+            let f = ContactFrame::carry(n, f0.s, m, 0.0);
+            assert_abs_diff_eq!(f.s, rodrigues.normalize(), epsilon = 1e-14);
+            // And the rotation takes t along too (t = n × s is carried by the same rotation).
+            let t_rot = f0.t * c + k.cross(f0.t) + k * (k.dot(f0.t) / (1.0 + c));
+            assert_abs_diff_eq!(f.t, t_rot, epsilon = 1e-14);
+            assert_abs_diff_eq!(f.n, m, epsilon = 0.0);
+        }
     }
 }

@@ -100,19 +100,19 @@ fn tiny_specimen_and_tests_are_bit_for_bit_the_recorded_ones() {
     }
     let want: Vec<(&str, u64)> = vec![
         ("particles", 0x14e),
-        ("particle_bits", 0xfa023691078b3174),
-        ("mineral_grain", 0xd6008bc1e4495671),
-        ("ucs_steps", 0x701c),
-        ("ucs_peak_bits", 0x405640572309b968),
-        ("ucs_e_bits", 0x40331b0a465477eb),
-        ("ucs_cracks", 0x1db),
-        ("ucs_history_csv", 0xe9e18bd085f9c100),
-        ("ucs_cracks_csv", 0x52c2775f1b932de9),
-        ("ucs_final_vtu", 0x3420cbeec13d3556),
-        ("tension_steps", 0x6d6),
-        ("tension_ts_bits", 0x400f6f0914d708c7),
-        ("tension_history_csv", 0xb6744688bf8d3b61),
-        ("tension_cracks_csv", 0xac548402a62c4994),
+        ("particle_bits", 0x2c3e5ece86cc59c4),
+        ("mineral_grain", 0x3ccd068c6e5808a9),
+        ("ucs_steps", 0xa56e),
+        ("ucs_peak_bits", 0x4054643493c23fa0),
+        ("ucs_e_bits", 0x40355dee443f0630),
+        ("ucs_cracks", 0x27f),
+        ("ucs_history_csv", 0x97d4cae8c27be6cb),
+        ("ucs_cracks_csv", 0x93eea1408f75aba0),
+        ("ucs_final_vtu", 0xfd5c0588c7b0ba1a),
+        ("tension_steps", 0x672),
+        ("tension_ts_bits", 0x40106daac6b35730),
+        ("tension_history_csv", 0xfabdf7cf6f405e65),
+        ("tension_cracks_csv", 0xc663d21e34bd0b96),
     ];
     let _ = std::fs::remove_dir_all(&root);
     assert_eq!(got, want);

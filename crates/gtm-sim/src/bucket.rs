@@ -6,8 +6,8 @@
 //! particles here (the gather does that in a fixed order).
 
 use gtm_core::contact::{
-    relative_motion, BreakEvent, ContactFrame, ContactGeometry, ContactLaw, PieceKinematics,
-    StoredFrame,
+    relative_motion_on_normal, BreakEvent, ContactFrame, ContactGeometry, ContactLaw,
+    PieceKinematics, StoredFrame,
 };
 use gtm_core::particles::ParticleStore;
 use gtm_core::{Real, Vec3};
@@ -15,17 +15,17 @@ use gtm_integrate::CHUNK;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Output of one contact for one step.
+/// Output of one contact for one step (80 bytes: what the gather reads, and whether the contact
+/// is active; a wall's normal force `F·n` is taken from the force and the contact's frame when
+/// the walls are measured).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ContactOut {
     /// Force on piece 2 \[N\] (piece 1 receives the opposite).
     pub force: Vec3,
-    /// Moment on piece 1 about its centre \[N m\]: `(x_c − x1) × (−F) − M`.
+    /// Moment on piece 1 about its centre \[N m\]: `(x_c − x1) × (−F) − M = −a1 n × F − M`.
     pub torque1: Vec3,
-    /// Moment on piece 2 about its centre \[N m\]: `(x_c − x2) × F + M`.
+    /// Moment on piece 2 about its centre \[N m\]: `(x_c − x2) × F + M = −a2 n × F + M`.
     pub torque2: Vec3,
-    /// Normal component `F·n` of the force (the compressive normal force when positive) \[N\].
-    pub normal_force: Real,
     /// Whether the contact carried load this step.
     pub active: bool,
 }
@@ -169,14 +169,26 @@ pub(crate) trait PieceSource: Sync {
     /// Gap and unit normal (piece 1 → piece 2) of a pair: the cheap test done for every
     /// candidate.
     fn gap_normal(&self, pair: [u32; 2]) -> (Real, Vec3);
-    /// Contact point, the kinematics of both pieces, and the frame spin rate `½(ω1 + ω2)·n`,
-    /// for a pair whose gap and normal are known.
-    fn kinematics(
-        &self,
-        pair: [u32; 2],
-        gap: Real,
-        n: Vec3,
-    ) -> (Vec3, PieceKinematics, PieceKinematics, Real);
+    /// For a pair whose gap and normal are known: the contact point `x_c`, the lever arms
+    /// `a1`, `a2` along the normal (`x_c − x1 = a1 n`, `x_c − x2 = −a2 n`), the kinematics of
+    /// both pieces, and the frame spin rate `½(ω1 + ω2)·n`.
+    fn kinematics(&self, pair: [u32; 2], gap: Real, n: Vec3) -> PairKinematics;
+}
+
+/// What [`PieceSource::kinematics`] gives for one contact.
+pub(crate) struct PairKinematics {
+    /// Contact point \[m\].
+    pub xc: Vec3,
+    /// `x_c − x1 = a1 n` \[m\].
+    pub a1: Real,
+    /// `x_c − x2 = −a2 n` \[m\].
+    pub a2: Real,
+    /// Piece 1.
+    pub p1: PieceKinematics,
+    /// Piece 2.
+    pub p2: PieceKinematics,
+    /// Frame spin rate `½(ω1 + ω2)·n` \[rad/s\].
+    pub spin: Real,
 }
 
 /// Ball–ball pieces from the particle store.
@@ -224,31 +236,28 @@ impl PieceSource for Balls<'_> {
     }
 
     #[inline(always)]
-    fn kinematics(
-        &self,
-        pair: [u32; 2],
-        gap: Real,
-        n: Vec3,
-    ) -> (Vec3, PieceKinematics, PieceKinematics, Real) {
+    fn kinematics(&self, pair: [u32; 2], gap: Real, n: Vec3) -> PairKinematics {
         let p = self.0;
         let (i, j) = (pair[0] as usize, pair[1] as usize);
         let x1 = p.pos[i];
-        let xc = x1 + n * (p.radius[i] + 0.5 * gap);
+        let a1 = p.radius[i] + 0.5 * gap;
         let (w1, w2) = (p.omega[i], p.omega[j]);
-        (
-            xc,
-            PieceKinematics {
+        PairKinematics {
+            xc: x1 + n * a1,
+            a1,
+            a2: p.radius[j] + 0.5 * gap,
+            p1: PieceKinematics {
                 x: x1,
                 v: p.vel[i],
                 w: w1,
             },
-            PieceKinematics {
+            p2: PieceKinematics {
                 x: p.pos[j],
                 v: p.vel[j],
                 w: w2,
             },
-            0.5 * (w1 + w2).dot(n),
-        )
+            spin: 0.5 * (w1 + w2).dot(n),
+        }
     }
 }
 
@@ -270,31 +279,30 @@ impl PieceSource for BallsAndWalls<'_> {
     }
 
     #[inline]
-    fn kinematics(
-        &self,
-        pair: [u32; 2],
-        gap: Real,
-        n: Vec3,
-    ) -> (Vec3, PieceKinematics, PieceKinematics, Real) {
+    fn kinematics(&self, pair: [u32; 2], gap: Real, n: Vec3) -> PairKinematics {
         let p = self.particles;
         let i = pair[0] as usize;
         let w = &self.walls[pair[1] as usize];
-        let xc = p.pos[i] + n * (p.radius[i] + 0.5 * gap);
-        // A wall does not spin: the frame spins with half the ball's spin about n.
-        (
+        let a1 = p.radius[i] + 0.5 * gap;
+        let xc = p.pos[i] + n * a1;
+        // A wall does not spin: the frame spins with half the ball's spin about n. The wall's
+        // piece is its surface point at the contact point: no lever arm (`a2 = 0`).
+        PairKinematics {
             xc,
-            PieceKinematics {
+            a1,
+            a2: 0.0,
+            p1: PieceKinematics {
                 x: p.pos[i],
                 v: p.vel[i],
                 w: p.omega[i],
             },
-            PieceKinematics {
+            p2: PieceKinematics {
                 x: xc,
                 v: w.surface_velocity(n),
                 w: Vec3::ZERO,
             },
-            0.5 * p.omega[i].dot(n),
-        )
+            spin: 0.5 * p.omega[i].dot(n),
+        }
     }
 }
 
@@ -325,9 +333,14 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
             let mut sums = BucketSums::default();
             let mut tagged = Vec::new();
             let mut events: Vec<BreakEvent> = Vec::new();
-            for k in 0..state.len() {
+            // Every array of the chunk with the same length: the loop indexes them unchecked.
+            let len = state.len();
+            let pairs = &b.pairs[base..base + len];
+            let params = &b.params[base..base + len];
+            let (frame, out) = (&mut frame[..len], &mut out[..len]);
+            for k in 0..len {
                 let idx = base + k;
-                let pair = b.pairs[idx];
+                let pair = pairs[k];
                 let touching = if ALWAYS {
                     Some(src.gap_normal(pair))
                 } else {
@@ -346,14 +359,15 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                     }
                     continue;
                 };
-                let (xc, p1, p2, spin) = src.kinematics(pair, gap, n);
-                let params = &b.params[idx];
+                let pk = src.kinematics(pair, gap, n);
+                let xc = pk.xc;
+                let params = &params[k];
                 let stored = &mut frame[k];
                 let fr = if !ALWAYS && !L::is_bonded(params, &state[k]) && stored.n.dot(n) < 0.5 {
                     // Fresh frame for a (re)activated frictional contact.
                     ContactFrame::from_normal(n)
                 } else {
-                    stored.carried(n, spin * dt)
+                    stored.carried(n, pk.spin * dt)
                 };
                 *stored = fr.into();
                 let g = ContactGeometry {
@@ -361,7 +375,7 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                     point: xc,
                     frame: fr,
                 };
-                let kin = relative_motion(&fr, xc, &p1, &p2, dt);
+                let kin = relative_motion_on_normal(&fr, pk.a1, pk.a2, &pk.p1, &pk.p2, dt);
                 let lo = L::force(params, &g, &kin, dt, &mut state[k], &mut events);
                 for ev in events.drain(..) {
                     tagged.push(TaggedBreak {
@@ -372,11 +386,11 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                     });
                 }
                 let f = lo.force;
+                let nf = n.cross(f);
                 out[k] = ContactOut {
                     force: f,
-                    torque1: (xc - p1.x).cross(-f) - lo.moment,
-                    torque2: (xc - p2.x).cross(f) + lo.moment,
-                    normal_force: f.dot(n),
+                    torque1: -(nf * pk.a1) - lo.moment,
+                    torque2: lo.moment - nf * pk.a2,
                     active: lo.active,
                 };
                 sums.slip += lo.slip_work;

@@ -308,10 +308,11 @@ mod tests {
                 break;
             }
             let o = sim.contact_outputs()[off + 1];
+            let normal_force = o.force.dot(sim.contact_bonds().frame[1].n);
             // Tension k_n (g − g_r): the force on piece 2 points back along −n.
             let want = kn * (gap - g_r);
-            assert!((-o.normal_force - want).abs() <= 1e-9 * want + 1e-15);
-            max_tension = max_tension.max(-o.normal_force);
+            assert!((-normal_force - want).abs() <= 1e-9 * want + 1e-15);
+            max_tension = max_tension.max(-normal_force);
         }
         assert!(max_tension > 0.9 * fc && max_tension < fc, "{max_tension}");
         assert_eq!(sim.breaks.contact_bond_tension, 1);

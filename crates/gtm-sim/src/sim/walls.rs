@@ -26,7 +26,7 @@ impl Simulation {
             if o.active {
                 let w = &mut self.walls[p[1] as usize];
                 w.force += o.force;
-                w.normal_force += o.normal_force;
+                w.normal_force += o.force.dot(self.wall_linear.frame[c].n);
                 w.contacts += 1;
                 w.kn_sum += self.wall_linear.params[c].kn;
             }
