@@ -801,6 +801,14 @@ pub fn specimen(c: &Common, shape: Shape) -> Result<()> {
         format!("{:.1} % of the bonded contacts", s.inter_grain_percent),
     );
     row(
+        "seed packing",
+        format!(
+            "{}, scale {:.3}",
+            s.seed_packing.describe(),
+            s.seed_packing_scale
+        ),
+    );
+    row(
         "time",
         format!(
             "genesis {:.1} s, texture {:.1} s",

@@ -33,7 +33,7 @@ use std::f64::consts::PI;
 use texture::{contact_classes, grow, mask, place_seeds, NO_GRAIN};
 
 /// Version of the genesis/texture algorithms, part of the cache key.
-pub const ALGORITHM_VERSION: u32 = 6;
+pub const ALGORITHM_VERSION: u32 = 7;
 
 /// What specimen to build.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -246,7 +246,11 @@ pub fn apply_texture(
     let mut best: Option<(Real, texture::SeedPlacement, Vec<u32>, usize)> = None;
     for it in 0..8 {
         progress("texture", it as f64 / 8.0);
-        let placement = place_seeds(rock, &packed.vessel, &shapes, &weights, spec.seed)?;
+        let mut placement = place_seeds(rock, &packed.vessel, &shapes, &weights, spec.seed)?;
+        let mut grain = mask(&placement.seeds, &p0.pos);
+        if placement.packing == texture::SeedPacking::AlignedSpheroids {
+            placement.seeds = texture::keep_seeds_with_particles(&placement.seeds, &mut grain);
+        }
         let seeds = &placement.seeds;
         if seeds.is_empty() {
             return Err(GtmError::invalid(
@@ -255,7 +259,6 @@ pub fn apply_texture(
                 "no grain seed could be placed",
             ));
         }
-        let mut grain = mask(seeds, &p0.pos);
         let rounds = match rock.growth {
             rock::GrowthRule::Majority => grow(&mut grain, &pairs, seeds, &p0.pos),
             rock::GrowthRule::ContactOrder => {
@@ -290,7 +293,7 @@ pub fn apply_texture(
         packed,
         placement.seeds,
         &grain,
-        (rounds, placement.scale),
+        (rounds, placement.scale, placement.packing),
         t0,
         progress,
     )
@@ -330,17 +333,25 @@ pub fn single_mineral_specimen(
         b: half,
     };
     let grain = vec![0u32; packed.particles.len()];
-    finish_texture(&one, packed, vec![seed], &grain, (0, 1.0), t0, progress)
+    finish_texture(
+        &one,
+        packed,
+        vec![seed],
+        &grain,
+        (0, 1.0, texture::SeedPacking::SingleGrain),
+        t0,
+        progress,
+    )
 }
 
 /// Steps 2–4 of [`apply_texture`] for a given grain assignment: materials, bonds, statistics.
-/// `(rounds, seed_scale)`: growth rounds and the seed packing's scale.
+/// `(rounds, seed_scale, seed_packing)`: growth rounds, the seed packing's scale and kind.
 fn finish_texture(
     rock: &Rock,
     packed: &PackedSpecimen,
     seeds: Vec<texture::Seed>,
     grain: &[u32],
-    (rounds, seed_scale): (usize, Real),
+    (rounds, seed_scale, seed_packing): (usize, Real, texture::SeedPacking),
     t0: std::time::Instant,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<Specimen> {
@@ -413,7 +424,7 @@ fn finish_texture(
         &sim,
         &classes,
         &seeds,
-        (rounds, seed_scale),
+        (rounds, seed_scale, seed_packing),
         t0.elapsed().as_secs_f64(),
     );
     progress("done", 1.0);
@@ -425,14 +436,15 @@ fn finish_texture(
     })
 }
 
-/// Statistics of a textured simulation (see [`SpecimenStats`]).
+/// Statistics of a textured simulation (see [`SpecimenStats`]); `(growth_rounds, seed_scale,
+/// seed_packing)` as reported by the texture.
 pub fn compute_stats(
     rock: &Rock,
     packed: &PackedSpecimen,
     sim: &Simulation,
     classes: &[ContactClass],
     seeds: &[texture::Seed],
-    (growth_rounds, seed_scale): (usize, Real),
+    (growth_rounds, seed_scale, seed_packing): (usize, Real, texture::SeedPacking),
     texture_time_s: Real,
 ) -> SpecimenStats {
     let p = &sim.particles;
@@ -566,6 +578,7 @@ pub fn compute_stats(
         interior_sphere_radius_m: interior.map(|x| x.1),
         neighbours: neighbour_counts(&p.pos, &p.radius),
         seed_packing_scale: seed_scale,
+        seed_packing,
         grains: grain_stats,
         particles: n,
         porosity,

@@ -260,6 +260,10 @@ pub struct SpecimenStats {
     /// Seed packing: final / drawn seed diameter (the same factor for every seed).
     #[serde(default)]
     pub seed_packing_scale: Real,
+    /// How the seeds were packed: spheres (aspect ratio 1), aligned spheroids (one aspect ratio
+    /// and axis for every mineral), or spheres replaced by spheroids (the minerals differ).
+    #[serde(default)]
+    pub seed_packing: crate::texture::SeedPacking,
     /// Every grain.
     #[serde(default)]
     pub grains: Vec<GrainStats>,

@@ -96,31 +96,123 @@ pub fn check_seeds_fit(rock: &Rock, vessel: &Vessel) -> Result<()> {
     }
 }
 
-/// Step 1: distribute the grain seeds as a packing (Zhao et al. 2021 step 1: Potyondy's material
-/// genesis at the seed scale). For each mineral, diameters uniform in `[D_min, D_max]` are drawn
+/// How the grain seeds were packed ([`place_seeds`], reported as
+/// [`crate::SpecimenStats::seed_packing`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SeedPacking {
+    /// Every mineral has aspect ratio 1: the seed spheres are packed in the vessel and are the
+    /// masks (the stretch map is the identity).
+    #[default]
+    Spheres,
+    /// Every mineral has the same aspect ratio `A > 1` and long axis `u`: spheres packed in the
+    /// preimage of the vessel under the stretch `S = I + (A − 1) u uᵀ` (a box covering it), then
+    /// mapped by `S`, so the seed spheroids tile space without overlapping ([`stretch`]).
+    AlignedSpheroids,
+    /// The minerals differ in aspect ratio or long axis (no common map): spheres packed in the
+    /// vessel, each then replaced by its mineral's spheroid of equal volume, which overlap their
+    /// neighbours along the long axes.
+    SpheresThenSpheroids,
+    /// The single-mineral model ([`crate::single_mineral_specimen`]): one grain, no seeds packed.
+    SingleGrain,
+}
+
+impl SeedPacking {
+    /// One line for a report.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            SeedPacking::Spheres => "spheres in the vessel (aspect ratio 1)",
+            SeedPacking::AlignedSpheroids => {
+                "aligned spheroids (spheres packed in the vessel's preimage under the common \
+                 stretch, then stretched)"
+            }
+            SeedPacking::SpheresThenSpheroids => {
+                "spheres in the vessel, then replaced by spheroids (the minerals differ in aspect \
+                 ratio or axis: no common stretch, the spheroids overlap along their long axes)"
+            }
+            SeedPacking::SingleGrain => "one grain (single-mineral model)",
+        }
+    }
+}
+
+/// The seed packing that `shapes` allow ([`SeedPacking`]) and, for
+/// [`SeedPacking::AlignedSpheroids`], the common aspect ratio `A` and unit long axis `u`: aligned
+/// spheroids when every mineral has the same `A > 1` and the same axis (the axes of
+/// [`spheroid`] equal to 1e-12), spheres when every `A` is 1 (the axis does not matter), else
+/// spheres replaced by spheroids.
+pub fn seed_packing_for(shapes: &[GrainShape]) -> (SeedPacking, Option<(Real, Vec3)>) {
+    if shapes.iter().all(|s| s.aspect_ratio == 1.0) {
+        return (SeedPacking::Spheres, None);
+    }
+    let (u0, _, _) = spheroid(&shapes[0], 1.0);
+    let a0 = shapes[0].aspect_ratio;
+    let common = shapes.iter().all(|s| {
+        let (u, _, _) = spheroid(s, 1.0);
+        s.aspect_ratio == a0 && (u - u0).length() <= 1e-12
+    });
+    if common {
+        (SeedPacking::AlignedSpheroids, Some((a0, u0)))
+    } else {
+        (SeedPacking::SpheresThenSpheroids, None)
+    }
+}
+
+/// The stretch along the unit axis `u` by the factor `f`: `S_f(p) = p + (f − 1) (u·p) u`. With
+/// `f = A` it maps a sphere of radius `ρ` to the prolate spheroid of semi-axes `A ρ` (along `u`)
+/// and `ρ`; with `f = 1/A` it is the inverse (the compression into the packing space). A
+/// spheroid of aspect ratio `A` with the volume of a sphere of radius `r` (semi-axes
+/// `r A^(2/3)`, `r A^(−1/3)`, [`spheroid`]) is the image of the sphere of radius
+/// `ρ = r A^(−1/3)`.
+pub fn stretch(p: Vec3, u: Vec3, f: Real) -> Vec3 {
+    p + (f - 1.0) * u.dot(p) * u
+}
+
+/// Lower and upper corner of the axis-aligned box bounding the preimage `S_{1/A}(V)` of the
+/// vessel under the stretch [`stretch`] by `A` along `u`. The map `L = S_{1/A}` is linear; for
+/// the cylinder (disc of radius `R` at heights `0..H`) coordinate `i` of the image spans
+/// `L_i3 z ± R √(L_i1² + L_i2²)` over `z ∈ {0, H}`, for the box the image of its eight corners.
+pub fn preimage_bounds(vessel: &Vessel, u: Vec3, a: Real) -> (Vec3, Vec3) {
+    let col = |e: Vec3| stretch(e, u, 1.0 / a);
+    let (lx, ly, lz) = (col(Vec3::X), col(Vec3::Y), col(Vec3::Z));
+    match *vessel {
+        Vessel::Cylinder {
+            diameter_m,
+            height_m,
+        } => {
+            let r = 0.5 * diameter_m;
+            let half = Vec3::new(
+                (lx.x * lx.x + ly.x * ly.x).sqrt(),
+                (lx.y * lx.y + ly.y * ly.y).sqrt(),
+                (lx.z * lx.z + ly.z * ly.z).sqrt(),
+            ) * r;
+            let top = lz * height_m;
+            (Vec3::ZERO.min(top) - half, Vec3::ZERO.max(top) + half)
+        }
+        Vessel::Box { size_m } => {
+            let mut lo = Vec3::splat(Real::INFINITY);
+            let mut hi = Vec3::splat(Real::NEG_INFINITY);
+            for k in 0..8 {
+                let c = Vec3::new(
+                    if k & 1 == 1 { size_m[0] } else { 0.0 },
+                    if k & 2 == 2 { size_m[1] } else { 0.0 },
+                    if k & 4 == 4 { size_m[2] } else { 0.0 },
+                );
+                let q = stretch(c, u, 1.0 / a);
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+            (lo, hi)
+        }
+    }
+}
+
+/// Step 1a: the drawn seeds. For each mineral, diameters uniform in `[D_min, D_max]` are drawn
 /// (stream `rng_stream(seed, 100 + m)`) until the mineral's seed volume reaches
-/// `weight_m · SEED_FILL · V` (the last seed is kept when that brings the volume closer to the
-/// target). The seeds are then packed together ([`crate::genesis::pack_spheres`], stream
-/// `rng_stream(seed, 99)`, the rock's packing modulus divided by
-/// [`crate::genesis::SOFT_MODULUS_RATIO`] and its isotropic stress): a frictionless jammed
-/// packing in the vessel, every seed scaled by the same factor `s` (about 0.8), so a seed of
-/// drawn diameter `D` ends as a sphere of diameter `s D` and its grain, once the gap balls are
-/// grown into (about `1/s³` of its seed's volume), is about `D` across again.
-///
-/// `weights` are the per-mineral seed-volume targets (the volume fractions, possibly corrected by
-/// [`crate::apply_texture`]).
-pub fn place_seeds(
-    rock: &Rock,
-    vessel: &Vessel,
-    shapes: &[GrainShape],
-    weights: &[Real],
-    seed: u64,
-) -> Result<SeedPlacement> {
-    let v = vessel.volume();
+/// `weight_m · SEED_FILL · volume` (the last seed is kept when that brings the volume closer to
+/// the target). Returns `(drawn radius, mineral)` in drawing order.
+fn draw_seeds(rock: &Rock, weights: &[Real], volume: Real, seed: u64) -> Vec<(Real, u32)> {
     let mut list: Vec<(Real, u32)> = Vec::new();
-    check_seeds_fit(rock, vessel)?;
     for (m, min) in rock.minerals.iter().enumerate() {
-        let target = weights[m] * SEED_FILL * v;
+        let target = weights[m] * SEED_FILL * volume;
         let mut rng = rng_stream(seed, 100 + m as u64);
         let mut vol = 0.0;
         loop {
@@ -140,42 +232,133 @@ pub fn place_seeds(
             }
         }
     }
+    list
+}
+
+/// Step 1: distribute the grain seeds as a packing (Zhao et al. 2021 step 1: Potyondy's material
+/// genesis at the seed scale). Seeds are drawn ([`draw_seeds`]) and packed together
+/// ([`crate::genesis::pack_spheres`], stream `rng_stream(seed, 99)`, the rock's packing modulus
+/// divided by [`crate::genesis::SOFT_MODULUS_RATIO`] and its isotropic stress): a frictionless
+/// jammed packing, every seed scaled by the same factor `s` (about 0.8), so a seed of drawn
+/// diameter `D` ends as a seed of equivalent diameter `s D` and its grain, once the gap balls
+/// are grown into (about `1/s³` of its seed's volume), is about `D` across again. How the seeds
+/// are packed depends on the shapes ([`seed_packing_for`]):
+///
+/// * [`SeedPacking::Spheres`] and [`SeedPacking::SpheresThenSpheroids`]: the drawn volume is
+///   that of the vessel `V`, the spheres are packed in the vessel and each replaced by the
+///   spheroid of its mineral's shape and of its volume ([`spheroid`]).
+/// * [`SeedPacking::AlignedSpheroids`] (common aspect ratio `A`, axis `u`): the packing space is
+///   the box `B` covering the preimage `S_{1/A}(V)` ([`preimage_bounds`]) widened on every side
+///   by the largest drawn seed diameter in that space, `D_max A^(−1/3)`; the drawn volume is
+///   that of its image, `A |B|`; spheres of radii `r A^(−1/3)` are packed in `B` and their
+///   centres mapped by `S_A` ([`stretch`]): a packed sphere of radius `ρ = s r A^(−1/3)` becomes
+///   the spheroid of equivalent radius `s r`, semi-axes `A ρ` and `ρ`. The returned seeds
+///   include those outside the vessel; [`apply_texture`](crate::apply_texture) keeps the ones
+///   whose spheroid holds a particle centre.
+///
+/// `weights` are the per-mineral seed-volume targets (the volume fractions, possibly corrected by
+/// [`crate::apply_texture`]).
+pub fn place_seeds(
+    rock: &Rock,
+    vessel: &Vessel,
+    shapes: &[GrainShape],
+    weights: &[Real],
+    seed: u64,
+) -> Result<SeedPlacement> {
+    check_seeds_fit(rock, vessel)?;
+    let (packing, map) = seed_packing_for(shapes);
+    // Packing space, its offset from the specimen's frame, the common stretch.
+    let (space, offset, stretch_by) = match map {
+        Some((a, u)) => {
+            let margin = rock
+                .minerals
+                .iter()
+                .map(|m| m.seed_diameter_max)
+                .fold(0.0, Real::max)
+                * a.powf(-1.0 / 3.0);
+            let (lo, hi) = preimage_bounds(vessel, u, a);
+            let size = hi - lo + Vec3::splat(2.0 * margin);
+            (
+                Vessel::Box {
+                    size_m: size.to_array(),
+                },
+                lo - Vec3::splat(margin),
+                Some((a, u)),
+            )
+        }
+        None => (*vessel, Vec3::ZERO, None),
+    };
+    let a = stretch_by.map_or(1.0, |x| x.0);
+    let list = draw_seeds(rock, weights, a * space.volume(), seed);
     if list.is_empty() {
         return Ok(SeedPlacement {
             seeds: Vec::new(),
             scale: 1.0,
             converged: true,
+            packing,
         });
     }
-    let radii: Vec<Real> = list.iter().map(|x| x.0).collect();
+    let shrink = a.powf(-1.0 / 3.0);
+    let radii: Vec<Real> = list.iter().map(|x| x.0 * shrink).collect();
     let mut rng = rng_stream(seed, 99);
-    let packing = crate::genesis::pack_spheres(
+    let packed = crate::genesis::pack_spheres(
         &radii,
-        vessel,
+        &space,
         rock.packing.effective_modulus / crate::genesis::SOFT_MODULUS_RATIO,
         rock.packing.isotropic_stress,
         &mut rng,
     )?;
     let seeds = list
         .iter()
-        .zip(packing.pos.iter().zip(&packing.radius))
-        .map(|(&(_, m), (&centre, &r))| {
-            let (axis, a, b) = spheroid(&shapes[m as usize], r);
+        .zip(packed.pos.iter().zip(&packed.radius))
+        .map(|(&(_, m), (&p, &rho))| {
+            let (centre, r) = match stretch_by {
+                Some((a, u)) => (stretch(p + offset, u, a), rho / shrink),
+                None => (p, rho),
+            };
+            let (axis, long, short) = spheroid(&shapes[m as usize], r);
             Seed {
                 centre,
                 radius: r,
                 mineral: m,
                 axis,
-                a,
-                b,
+                a: long,
+                b: short,
             }
         })
         .collect();
     Ok(SeedPlacement {
         seeds,
-        scale: packing.scale,
-        converged: packing.converged,
+        scale: packed.scale,
+        converged: packed.converged,
+        packing,
     })
+}
+
+/// The seeds that hold a grain: those of `seeds` whose index appears in `grain` (a mask,
+/// [`mask`]), in their order, and `grain` renumbered to them. Seeds of
+/// [`SeedPacking::AlignedSpheroids`] outside the specimen hold no particle centre and go.
+pub fn keep_seeds_with_particles(seeds: &[Seed], grain: &mut [u32]) -> Vec<Seed> {
+    let mut used = vec![false; seeds.len()];
+    for &g in grain.iter() {
+        if g != NO_GRAIN {
+            used[g as usize] = true;
+        }
+    }
+    let mut new_id = vec![NO_GRAIN; seeds.len()];
+    let mut kept = Vec::new();
+    for (k, s) in seeds.iter().enumerate() {
+        if used[k] {
+            new_id[k] = kept.len() as u32;
+            kept.push(*s);
+        }
+    }
+    for g in grain.iter_mut() {
+        if *g != NO_GRAIN {
+            *g = new_id[*g as usize];
+        }
+    }
+    kept
 }
 
 /// The grain seeds of [`place_seeds`] and how their packing went.
@@ -183,10 +366,12 @@ pub fn place_seeds(
 pub struct SeedPlacement {
     /// The seeds (index = grain id).
     pub seeds: Vec<Seed>,
-    /// Packed / drawn seed radius (the same for every seed).
+    /// Packed / drawn seed radius (equivalent radius; the same for every seed).
     pub scale: Real,
     /// Whether the seed packing's radius servo met its criteria.
     pub converged: bool,
+    /// How the seeds were packed.
+    pub packing: SeedPacking,
 }
 
 /// Step 3: each particle centre inside one or more spheroids joins the grain (seed index) whose
@@ -509,6 +694,168 @@ mod tests {
             e.contains("minerals[0].seed_diameter_max_mm") && e.contains("smallest extent 5 mm"),
             "{e}"
         );
+    }
+
+    fn shapes(ar: &[Real], dip_direction: &[Real], dip: Real) -> Vec<GrainShape> {
+        ar.iter()
+            .zip(dip_direction)
+            .map(|(&aspect_ratio, &dip_direction)| GrainShape {
+                aspect_ratio,
+                dip_direction,
+                dip_angle: dip,
+            })
+            .collect()
+    }
+
+    /// Pairs of seeds whose spheroids share a point that lies `depth` inside both in normalised
+    /// distance (`d ≤ 1 − depth`), sought on 2,000 points of the segment between their centres
+    /// (two spheroids of one shape and axis are affine images of two spheres, so if they
+    /// overlap their common part meets that segment; for other pairs the segment is a sample).
+    fn overlapping_pairs(seeds: &[Seed], depth: Real) -> usize {
+        let mut n = 0;
+        for (i, s) in seeds.iter().enumerate() {
+            for t in &seeds[i + 1..] {
+                if (s.centre - t.centre).length() > s.a + t.a {
+                    continue;
+                }
+                let hit = (0..=2000).any(|k| {
+                    let p = s.centre + (t.centre - s.centre) * (k as Real / 2000.0);
+                    s.normalised_distance(p) <= 1.0 - depth
+                        && t.normalised_distance(p) <= 1.0 - depth
+                });
+                n += hit as usize;
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn one_shape_for_every_mineral_gives_one_stretch() {
+        let (k, m) = seed_packing_for(&shapes(&[1.0, 1.0], &[0.0, 0.7], 0.2));
+        assert_eq!((k, m), (SeedPacking::Spheres, None));
+        let (k, m) = seed_packing_for(&shapes(&[2.0, 2.0], &[0.7, 0.7], 0.2));
+        assert_eq!(k, SeedPacking::AlignedSpheroids);
+        let (a, u) = m.unwrap();
+        assert_eq!(a, 2.0);
+        assert!((u - spheroid(&shapes(&[2.0], &[0.7], 0.2)[0], 1.0).0).length() < 1e-15);
+        for (ar, dd) in [
+            ([2.0, 3.0], [0.7, 0.7]),
+            ([2.0, 2.0], [0.7, 0.8]),
+            ([1.0, 2.0], [0.0, 0.0]),
+        ] {
+            assert_eq!(
+                seed_packing_for(&shapes(&ar, &dd, 0.2)),
+                (SeedPacking::SpheresThenSpheroids, None),
+                "{ar:?} {dd:?}"
+            );
+        }
+        // The stretch by A and by 1/A are inverse; a unit sphere's point on the axis goes to A.
+        let u = Vec3::new(0.6, 0.0, -0.8);
+        let p = Vec3::new(0.3, -1.2, 2.0);
+        assert!((stretch(stretch(p, u, 3.0), u, 1.0 / 3.0) - p).length() < 1e-15);
+        assert!((stretch(u, u, 3.0) - 3.0 * u).length() < 1e-15);
+        let w = Vec3::new(0.8, 0.0, 0.6);
+        assert!((stretch(w, u, 3.0) - w).length() < 1e-15);
+    }
+
+    #[test]
+    fn preimage_bounds_hold_the_compressed_vessel_tightly() {
+        let u = spheroid(&shapes(&[3.0], &[0.4], 0.6)[0], 1.0).0;
+        let mut rng = rng_stream(3, 0);
+        for vessel in [
+            Vessel::Cylinder {
+                diameter_m: 0.025,
+                height_m: 0.05,
+            },
+            Vessel::Box {
+                size_m: [0.01, 0.02, 0.03],
+            },
+        ] {
+            let (lo, hi) = preimage_bounds(&vessel, u, 3.0);
+            let (mut min, mut max) = (Vec3::splat(Real::INFINITY), Vec3::splat(-Real::INFINITY));
+            for _ in 0..20_000 {
+                let q = stretch(vessel.random_point(0.0, &mut rng), u, 1.0 / 3.0);
+                assert!(q.cmpge(lo - Vec3::splat(1e-15)).all(), "{q} below {lo}");
+                assert!(q.cmple(hi + Vec3::splat(1e-15)).all(), "{q} above {hi}");
+                (min, max) = (min.min(q), max.max(q));
+            }
+            // Tight: the samples reach within 5 % of the extent on every side.
+            let ext = hi - lo;
+            assert!(
+                ((min - lo) / ext).max_element() < 0.05,
+                "{vessel:?} {min} {lo}"
+            );
+            assert!(
+                ((hi - max) / ext).max_element() < 0.05,
+                "{vessel:?} {max} {hi}"
+            );
+        }
+    }
+
+    /// The affine seed packing: every seed is a spheroid of the requested aspect ratio and axis
+    /// with the volume of its sphere, the spheroids do not overlap (by more than 1 % in
+    /// normalised distance), and they fill the vessel as
+    /// densely as the sphere packing fills its space (0.5–0.7). The same seeds as spheres
+    /// replaced by spheroids (a second mineral's axis turned by 0.01 rad, so there is no common
+    /// stretch) overlap along their long axes.
+    #[test]
+    fn aligned_seed_packing_gives_spheroids_that_do_not_overlap() {
+        let rock = Rock::from_ron_str(LAC_DU_BONNET_RON, "ldb").unwrap();
+        let vessel = Vessel::Box {
+            size_m: [0.012, 0.012, 0.012],
+        };
+        let weights: Vec<Real> = rock.minerals.iter().map(|m| m.volume_fraction).collect();
+        let (dd, dip) = (0.4, 0.6);
+        let sh = shapes(&[3.0; 4], &[dd; 4], dip);
+        let pl = place_seeds(&rock, &vessel, &sh, &weights, 5).unwrap();
+        assert_eq!(pl.packing, SeedPacking::AlignedSpheroids);
+        assert!(pl.seeds.len() > 30, "{}", pl.seeds.len());
+        let u = spheroid(&sh[0], 1.0).0;
+        for s in &pl.seeds {
+            assert!((s.a / s.b - 3.0).abs() < 1e-12);
+            assert!((s.a * s.b * s.b / s.radius.powi(3) - 1.0).abs() < 1e-12);
+            assert!((s.axis - u).length() < 1e-15);
+        }
+        // The jammed packing's contacts overlap by 1e-4 to 1e-3 of a radius (σ0 at E*/50, force
+        // chains): none deeper than 1 % in normalised distance.
+        assert_eq!(overlapping_pairs(&pl.seeds, 0.01), 0);
+        let mut rng = rng_stream(4, 0);
+        let inside = (0..20_000)
+            .filter(|_| {
+                let p = vessel.random_point(0.0, &mut rng);
+                pl.seeds.iter().any(|s| s.normalised_distance(p) <= 1.0)
+            })
+            .count() as Real
+            / 20_000.0;
+        assert!((0.5..0.7).contains(&inside), "covered {inside}");
+        assert!((0.6..1.0).contains(&pl.scale), "{}", pl.scale);
+        // Seeds beyond the vessel: the packing space covers its preimage with a margin.
+        assert!(pl.seeds.iter().any(|s| !vessel.contains(s.centre)));
+
+        let mut mixed = sh.clone();
+        mixed[1].dip_direction += 0.01;
+        let sp = place_seeds(&rock, &vessel, &mixed, &weights, 5).unwrap();
+        assert_eq!(sp.packing, SeedPacking::SpheresThenSpheroids);
+        assert!(sp.seeds.iter().all(|s| vessel.contains(s.centre)));
+        let n = overlapping_pairs(&sp.seeds, 0.1);
+        assert!(n > sp.seeds.len() / 4, "{n} of {} seeds", sp.seeds.len());
+    }
+
+    #[test]
+    fn seeds_without_particles_go_and_the_grains_are_renumbered() {
+        let mk = |x: Real| Seed {
+            centre: Vec3::new(x, 0.0, 0.0),
+            radius: 1.0,
+            mineral: x as u32,
+            axis: Vec3::X,
+            a: 1.0,
+            b: 1.0,
+        };
+        let seeds = [mk(0.0), mk(1.0), mk(2.0), mk(3.0)];
+        let mut grain = vec![3, NO_GRAIN, 1, 3, 1];
+        let kept = keep_seeds_with_particles(&seeds, &mut grain);
+        assert_eq!(kept, vec![seeds[1], seeds[3]]);
+        assert_eq!(grain, vec![1, NO_GRAIN, 0, 1, 0]);
     }
 
     #[test]
