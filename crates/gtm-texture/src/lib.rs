@@ -199,7 +199,9 @@ fn touching_pairs(p: &ParticleStore) -> Vec<[u32; 2]> {
 /// Texture a packed specimen (docs/grain-texture.md steps 1, 3–7). The geometry is `packed.vessel`;
 /// of `spec` only the grain-shape overrides and the seed are used:
 ///
-/// 1. seeds ([`texture::place_seeds`]) → masks ([`texture::mask`]) → growth (the rock's
+/// 1. seeds ([`texture::place_seeds`]) → masks ([`texture::mask`]; for
+///    [`texture::SeedPacking::AlignedSpheroids`] the seeds that hold no particle centre are
+///    dropped, [`texture::keep_seeds_with_particles`]) → growth (the rock's
 ///    [`rock::GrowthRule`]: [`texture::grow_by_normalised_distance`] by default);
 ///    the achieved fractions (by particle volume) are measured and, while some mineral is more
 ///    than 0.5 percentage points off, the per-mineral seed-volume weights are corrected by

@@ -446,3 +446,57 @@ fn bond_layout_sets_radius_multipliers_and_elements() {
     let e = bad.validate().unwrap_err().to_string();
     assert!(e.contains("bonds.flat_joint_nalpha"), "{e}");
 }
+
+/// Mean measured aspect ratio over all grains ([`gtm_texture::SpecimenStats::mean_aspect_ratio`])
+/// of the shared 12 mm packing textured with seeds of 4.5–6 mm (about 35 particles a grain, so
+/// that a grain's shape is resolved) at aspect ratio `ar`, dip direction and dip 0; `turn`
+/// turns the second mineral's dip direction by that angle \[rad\] (no common stretch).
+fn measured_shape(ar: f64, turn: f64) -> gtm_texture::SpecimenStats {
+    let mut r = rock();
+    for m in &mut r.minerals {
+        m.seed_diameter_min = 4.5e-3;
+        m.seed_diameter_max = 6e-3;
+        m.grain_shape = Some(gtm_texture::rock::GrainShape {
+            aspect_ratio: ar,
+            dip_direction: 0.0,
+            dip_angle: 0.0,
+        });
+    }
+    if let Some(s) = r.minerals[1].grain_shape.as_mut() {
+        s.dip_direction += turn;
+    }
+    apply_texture(
+        &r,
+        packed(),
+        &SpecimenSpec::new(vessel(), 3),
+        &mut |_, _| {},
+    )
+    .unwrap()
+    .stats
+}
+
+/// The measured aspect ratio follows the requested one when the seeds are packed as aligned
+/// spheroids: below 1.4 at AR 1 (the resolution floor of grains of ~35 particles, `stats.rs`),
+/// above 1.6 at AR 2 and 2.0 at AR 3, rising by at least 0.3 per step, and at AR 3 at least 0.3
+/// above the spheres-replaced-by-spheroids packing (no common stretch: one mineral's axis turned
+/// by 0.01 rad). Measured when written: 1.29, 1.79, 2.26, and 1.81 without the common stretch.
+#[test]
+fn measured_aspect_ratio_rises_as_requested() {
+    use gtm_texture::texture::SeedPacking;
+    let s1 = measured_shape(1.0, 0.0);
+    let s2 = measured_shape(2.0, 0.0);
+    let s3 = measured_shape(3.0, 0.0);
+    let f3 = measured_shape(3.0, 0.01);
+    assert_eq!(s1.seed_packing, SeedPacking::Spheres);
+    assert_eq!(s2.seed_packing, SeedPacking::AlignedSpheroids);
+    assert_eq!(s3.seed_packing, SeedPacking::AlignedSpheroids);
+    assert_eq!(f3.seed_packing, SeedPacking::SpheresThenSpheroids);
+    let ar = |s: &gtm_texture::SpecimenStats| s.mean_aspect_ratio;
+    let (a1, a2, a3, b3) = (ar(&s1), ar(&s2), ar(&s3), ar(&f3));
+    assert!(a1 < 1.4, "{a1}");
+    assert!(a2 > 1.6 && a2 > a1 + 0.3, "{a2} after {a1}");
+    assert!(a3 > 2.0 && a3 > a2 + 0.3, "{a3} after {a2}");
+    assert!(a3 > b3 + 0.3, "{a3} vs {b3} without the common stretch");
+    // Dip 0: the long axes lie in the horizontal plane.
+    assert!(s3.mean_dip_angle_deg < 5.0, "{}", s3.mean_dip_angle_deg);
+}
