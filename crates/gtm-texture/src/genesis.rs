@@ -88,6 +88,7 @@ use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::{SimSettings, Simulation, Wall};
+use crate::relax::{frictionless_wall_material, wall_gap, Frictionless};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -125,6 +126,8 @@ pub const FRICTIONAL_TIMESTEP_FACTOR: Real = 0.6;
 /// with a fixed 2,800 steps (the old relaxation time) 52 and 67 (0.437 and 0.449); with 5,000,
 /// 36 and 43 (0.427 and 0.435).
 pub const REAL_STAGE_STEPS: u64 = 5_000;
+/// Verlet skin of the frictionless stages, relative to the smallest radius of the cloud.
+pub const GENESIS_SKIN: Real = 0.2;
 /// Dead band of the radius servo, relative to the mean-stress tolerance of the stage: no
 /// radius update while `|σ/σ0 − 1| ≤ SERVO_DEAD_BAND · tol`.
 pub const SERVO_DEAD_BAND: Real = 0.2;
@@ -393,10 +396,10 @@ fn packing_material(rock: &Rock) -> Material {
 
 /// Mean wall stress `Σ F_n / Σ A` and the largest relative deviation of a single wall from
 /// `target`.
-fn wall_stress(sim: &Simulation, target: Real) -> (Real, Real) {
+fn wall_stress(walls: &[Wall], target: Real) -> (Real, Real) {
     let (mut f, mut a) = (0.0, 0.0);
     let mut worst: Real = 0.0;
-    for w in &sim.walls {
+    for w in walls {
         f += w.normal_force;
         a += w.current_area;
         worst = worst.max((w.stress() / target - 1.0).abs());
@@ -404,23 +407,110 @@ fn wall_stress(sim: &Simulation, target: Real) -> (Real, Real) {
     (if a > 0.0 { f / a } else { 0.0 }, worst)
 }
 
+/// What the radius servo drives: the frictionless packing of stages 3–6 ([`Frictionless`]) or
+/// the engine of the frictional stages ([`Simulation`]).
+trait ServoTarget {
+    /// One DEM step.
+    fn advance(&mut self) -> Result<()>;
+    /// The walls, with the forces of the last step.
+    fn walls(&self) -> &[Wall];
+    /// Unbalanced-force ratio of the last step.
+    fn ufr(&self) -> Real;
+    /// The affine modulus `M = (1/3V) Σ_c k_n d_c²` of the active ball–ball contacts.
+    fn affine(&self, volume: Real) -> Real;
+    /// Scale every radius by `f`.
+    fn scale_all(&mut self, f: Real) -> Result<()>;
+    /// DEM steps and neighbour-list builds so far.
+    fn counters(&self) -> (u64, u64);
+    /// Particles with fewer than 3 active contacts (walls included).
+    fn floater_count(&self) -> usize;
+}
+
+impl ServoTarget for Frictionless {
+    fn advance(&mut self) -> Result<()> {
+        self.step()
+    }
+    fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+    fn ufr(&self) -> Real {
+        self.unbalanced_force_ratio()
+    }
+    fn affine(&self, volume: Real) -> Real {
+        self.affine_modulus(volume)
+    }
+    fn scale_all(&mut self, f: Real) -> Result<()> {
+        self.scale_radii(f)
+    }
+    fn counters(&self) -> (u64, u64) {
+        (self.steps, self.rebuilds)
+    }
+    fn floater_count(&self) -> usize {
+        self.contact_counts().iter().filter(|&&c| c < 3).count()
+    }
+}
+
+impl ServoTarget for Simulation {
+    fn advance(&mut self) -> Result<()> {
+        self.step()
+    }
+    fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+    fn ufr(&self) -> Real {
+        self.unbalanced_force_ratio()
+    }
+    fn affine(&self, volume: Real) -> Real {
+        affine_modulus(self, volume)
+    }
+    fn scale_all(&mut self, f: Real) -> Result<()> {
+        scale_radii(self, f)
+    }
+    fn counters(&self) -> (u64, u64) {
+        (self.step, self.rebuilds)
+    }
+    fn floater_count(&self) -> usize {
+        self.contact_counts().iter().filter(|&&c| c < 3).count()
+    }
+}
+
+/// The frictionless packing of the genesis ([`Frictionless`]): centres `pos`, radii `radius`,
+/// the vessel's walls, modulus `modulus`, local damping 0.7, the time-step factor
+/// [`FRICTIONLESS_TIMESTEP_FACTOR`] and a skin of [`GENESIS_SKIN`] `· rmin`.
+fn frictionless(
+    vessel: &Vessel,
+    pos: Vec<Vec3>,
+    radius: Vec<Real>,
+    modulus: Real,
+    rmin: Real,
+) -> Result<Frictionless> {
+    Frictionless::new(
+        pos,
+        radius,
+        vessel.walls(frictionless_wall_material(modulus)),
+        modulus,
+        0.7,
+        FRICTIONLESS_TIMESTEP_FACTOR,
+        GENESIS_SKIN * rmin,
+    )
+}
+
 /// Progress line of a stage (with `GTM_GENESIS_DEBUG`): wall time since `t0`, DEM steps,
 /// neighbour-list rebuilds, stresses, unbalanced-force ratio, floaters, wall positions.
-fn dbg_line(sim: &Simulation, what: &str, target: Real, t0: std::time::Instant) {
+fn dbg_line(sim: &impl ServoTarget, what: &str, target: Real, t0: std::time::Instant) {
     if std::env::var_os("GTM_GENESIS_DEBUG").is_some() {
-        let (s, worst) = wall_stress(sim, target);
-        let fl = sim.contact_counts().iter().filter(|&&c| c < 3).count();
+        let (s, worst) = wall_stress(sim.walls(), target);
+        let (steps, rebuilds) = sim.counters();
         eprintln!(
-            "[{:.2} s] {what}: step {} rebuilds {} sigma/target {:.4} worst {:.3} ufr {:.2e} floaters {fl} walls {:?}",
+            "[{:.2} s] {what}: step {steps} rebuilds {rebuilds} sigma/target {:.4} worst {:.3} ufr {:.2e} floaters {} walls {:?}",
             t0.elapsed().as_secs_f64(),
-            sim.step,
-            sim.rebuilds,
             s / target,
             worst,
-            sim.unbalanced_force_ratio(),
-            sim.walls
+            sim.ufr(),
+            sim.floater_count(),
+            sim.walls()
                 .iter()
-                .map(|w| format!("{:.6e}", w.position_coordinate()))
+                .map(|w| format!("{:.4}", w.stress() / target))
                 .collect::<Vec<_>>()
         );
     }
@@ -429,60 +519,49 @@ fn dbg_line(sim: &Simulation, what: &str, target: Real, t0: std::time::Instant) 
 /// Enlarge every floater (< 3 active contacts, walls included) to touch its 4th-nearest surface
 /// (3rd when the 4th lies beyond `cap`) with a relative overlap `overlap`, capped at `cap`.
 /// Returns how many were enlarged.
-fn enlarge_floaters(sim: &mut Simulation, cap: Real, overlap: Real, rmax: Real) -> Result<usize> {
-    let counts = sim.contact_counts();
-    let is_f: Vec<bool> = counts.iter().map(|&c| c < 3).collect();
+fn enlarge_floaters(
+    sim: &mut Frictionless,
+    cap: Real,
+    overlap: Real,
+    rmax: Real,
+) -> Result<usize> {
+    let is_f: Vec<bool> = sim.contact_counts().iter().map(|&c| c < 3).collect();
     if !is_f.iter().any(|&f| f) {
         return Ok(0);
     }
     let mut nl = NeighbourList::new(BroadPhaseKind::CellGrid, 2.0 * rmax);
-    nl.rebuild(&sim.particles.pos, &sim.particles.radius);
-    let mut near: Vec<Vec<Real>> = vec![Vec::new(); sim.particles.len()];
-    let p = &sim.particles;
+    nl.rebuild(&sim.pos, &sim.radius);
+    let mut near: Vec<Vec<Real>> = vec![Vec::new(); sim.len()];
+    let (pos, radius) = (&sim.pos, &sim.radius);
     for &[i, j] in nl.candidates() {
         let (i, j) = (i as usize, j as usize);
-        let d = (p.pos[j] - p.pos[i]).length();
+        let d = (pos[j] - pos[i]).length();
         if is_f[i] {
-            near[i].push(d - p.radius[j]);
+            near[i].push(d - radius[j]);
         }
         if is_f[j] {
-            near[j].push(d - p.radius[i]);
+            near[j].push(d - radius[i]);
         }
     }
     let mut new_r = Vec::new();
-    for i in (0..p.len()).filter(|&i| is_f[i]) {
+    for i in (0..sim.len()).filter(|&i| is_f[i]) {
         let mut d = std::mem::take(&mut near[i]);
-        d.extend(wall_distances(&sim.walls, p.pos[i]));
+        d.extend(sim.walls.iter().map(|w| wall_gap(&w.shape, pos[i])));
         d.sort_by(Real::total_cmp);
         let d4 = d.get(3).copied().unwrap_or(Real::INFINITY);
         let d3 = d.get(2).copied().unwrap_or(Real::INFINITY);
         let want = if d4 <= cap { d4 } else { d3 } * (1.0 + overlap);
-        let r = want.min(cap).max(p.radius[i]);
-        if r > p.radius[i] {
+        let r = want.min(cap).max(radius[i]);
+        if r > radius[i] {
             new_r.push((i, r));
         }
     }
     let k = new_r.len();
     for (i, r) in new_r {
-        sim.particles.set_radius(i, r)?;
+        sim.set_radius(i, r)?;
     }
-    sim.invalidate();
     Ok(k)
 }
-/// Surface distance from a sphere centre `x` to each (current) wall.
-fn wall_distances(walls: &[Wall], x: Vec3) -> Vec<Real> {
-    walls
-        .iter()
-        .map(|w| match w.shape {
-            WallShape::Plane { point, normal } => (x - point).dot(normal),
-            WallShape::CylinderInside { base, axis, radius } => {
-                let d = x - base;
-                radius - (d - axis * d.dot(axis)).length()
-            }
-        })
-        .collect()
-}
-
 /// The particles of the 3-core of the active-contact graph (walls count as neighbours that are
 /// never removed; ghosts are already removed): repeatedly drop every particle with fewer than 3
 /// active contacts to particles still kept, so that a removal that leaves a neighbour with 2 contacts removes that neighbour
@@ -595,7 +674,7 @@ const SOFT_TOLERANCE: Tolerance = Tolerance {
 /// near jamming. Converged when the tolerances hold at `tol.hold` consecutive checks; at most
 /// `max_steps` steps.
 fn radius_servo(
-    sim: &mut Simulation,
+    sim: &mut impl ServoTarget,
     target: Real,
     volume: Real,
     tol: Tolerance,
@@ -608,24 +687,23 @@ fn radius_servo(
     let mut last_off: Real = 0.0;
     let mut k = 0u64;
     while k < max_steps {
-        sim.step()?;
+        sim.advance()?;
         k += 1;
         if k % SERVO_INTERVAL != 0 {
             continue;
         }
-        let (s, worst) = wall_stress(sim, target);
+        let (s, worst) = wall_stress(sim.walls(), target);
         stress = s;
         let off = s / target - 1.0;
-        let ok =
-            off.abs() <= tol.mean && worst <= tol.wall && sim.unbalanced_force_ratio() <= tol.ufr;
+        let ok = off.abs() <= tol.mean && worst <= tol.wall && sim.ufr() <= tol.ufr;
         held = if ok { held + 1 } else { 0 };
         if std::env::var_os("GTM_GENESIS_TRACE").is_some() {
             eprintln!(
                 "  servo step {} sigma/target {:.4} worst {:.3} ufr {:.2e} scale {:.6} gain {gain}",
-                sim.step,
+                sim.counters().0,
                 s / target,
                 worst,
-                sim.unbalanced_force_ratio(),
+                sim.ufr(),
                 scale
             );
         }
@@ -645,7 +723,7 @@ fn radius_servo(
                 }
             }
             last_off = off;
-            let m = affine_modulus(sim, volume);
+            let m = sim.affine(volume);
             let eps = if m > 0.0 {
                 (gain * (target - s) / m).clamp(-MAX_RADIUS_STEP, MAX_RADIUS_STEP)
             } else {
@@ -653,7 +731,7 @@ fn radius_servo(
             };
             let f = eps.exp();
             scale *= f;
-            scale_radii(sim, f)?;
+            sim.scale_all(f)?;
         } else {
             last_off = 0.0;
         }
@@ -663,25 +741,6 @@ fn radius_servo(
         stress,
         scale,
     })
-}
-
-/// Change the packing modulus of the particles and the walls and the ball–ball friction
-/// (the walls stay frictionless; contacts are rebuilt), with the time-step factor that is stable
-/// for it ([`FRICTIONLESS_TIMESTEP_FACTOR`], [`FRICTIONAL_TIMESTEP_FACTOR`]).
-fn set_material(sim: &mut Simulation, e: Real, friction: Real) {
-    sim.settings.timestep_factor = if friction > 0.0 {
-        FRICTIONAL_TIMESTEP_FACTOR
-    } else {
-        FRICTIONLESS_TIMESTEP_FACTOR
-    };
-    for m in sim.materials.iter_mut() {
-        m.effective_modulus_pa = e;
-        m.friction = friction;
-    }
-    for w in sim.walls.iter_mut() {
-        w.material.effective_modulus = e;
-    }
-    sim.invalidate();
 }
 
 /// Random sequential insertion ([`insert`]) of the radii `radius` (solid volume `vs`) scaled by
@@ -811,36 +870,16 @@ pub fn pack_spheres(
     let volume = vessel.volume();
     let vs: Real = sorted.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
     let (s0, pos) = insert_scaled(vessel, &sorted, vs, Real::INFINITY, rng)?;
-    let mat = Material {
-        name: "seeds".into(),
-        density_kg_m3: 2650.0,
-        effective_modulus_pa: modulus,
-        stiffness_ratio: 1.0,
-        friction: 0.0,
-        normal_damping_ratio: 0.0,
-        shear_damping_ratio: 0.0,
-    };
-    let cm = ContactMaterial::of(&mat);
-    let mut particles = ParticleStore::new();
-    for (x, r) in pos.iter().zip(&sorted) {
-        particles.push(*x, *r * s0, mat.density_kg_m3, 0)?;
-    }
     let rmin = sorted.last().copied().unwrap_or(0.0) * s0;
-    let settings = SimSettings {
-        density_scaling: true,
-        local_damping: 0.7,
-        timestep_factor: FRICTIONLESS_TIMESTEP_FACTOR,
-        skin_m: Some(0.2 * rmin),
-        ..Default::default()
-    };
-    let mut sim = Simulation::new(particles, vec![mat], vessel.walls(cm), settings)?;
+    let r0: Vec<Real> = sorted.iter().map(|r| r * s0).collect();
+    let mut sim = frictionless(vessel, pos, r0, modulus, rmin)?;
     let mut scale = s0;
     let s1 = (SPHERE_GROWTH_FRACTION * volume / vs).cbrt().max(s0);
     let g = (s1 / s0).powf(1.0 / GROWTH_UPDATES as Real);
     for _ in 0..GROWTH_UPDATES {
         sim.run(SERVO_INTERVAL)?;
         scale *= g;
-        scale_radii(&mut sim, g)?;
+        sim.scale_radii(g)?;
     }
     sim.run(4 * SERVO_INTERVAL)?;
     let eq = radius_servo(&mut sim, stress, volume, SOFT_TOLERANCE, MAX_SERVO_STEPS)?;
@@ -848,8 +887,8 @@ pub fn pack_spheres(
     let mut out_pos = vec![Vec3::ZERO; radius.len()];
     let mut out_r = vec![0.0; radius.len()];
     for (slot, &k) in order.iter().enumerate() {
-        out_pos[k] = sim.particles.pos[slot];
-        out_r[k] = sim.particles.radius[slot];
+        out_pos[k] = sim.pos[slot];
+        out_r[k] = sim.radius[slot];
     }
     Ok(SpherePacking {
         pos: out_pos,
@@ -857,7 +896,7 @@ pub fn pack_spheres(
         scale,
         converged: eq.converged,
         stress_pa: eq.stress,
-        dem_steps: sim.step,
+        dem_steps: sim.steps,
     })
 }
 
@@ -915,64 +954,46 @@ pub fn pack(
     let target = pk.isotropic_stress;
     let e_real = pk.effective_modulus;
     let e_soft = e_real / SOFT_MODULUS_RATIO;
-    let mut mat = packing_material(rock);
-    mat.effective_modulus_pa = e_soft;
-    let cm = ContactMaterial::of(&mat);
-    let mut particles = ParticleStore::new();
-    for (x, r) in pos.iter().zip(&radius0) {
-        particles.push(*x, *r * s0, mat.density_kg_m3, 0)?;
-    }
-    let settings = SimSettings {
-        density_scaling: true,
-        local_damping: 0.7,
-        timestep_factor: FRICTIONLESS_TIMESTEP_FACTOR,
-        skin_m: Some(0.2 * rmin),
-        ..Default::default()
-    };
     let volume = vessel.volume();
-    let mut sim = Simulation::new(particles, vec![mat.clone()], vessel.walls(cm), settings)?;
+    let r0: Vec<Real> = radius0.iter().map(|r| r * s0).collect();
+    let mut fl = frictionless(vessel, pos, r0, e_soft, rmin)?;
     let mut scale = s0;
     // Growth to the drawn radii (the porosity target) in GROWTH_UPDATES equal factors, one every
     // SERVO_INTERVAL steps; the soft packing ends above σ0 and the servo then shrinks it.
     let g = (1.0 / s0).powf(1.0 / GROWTH_UPDATES as Real);
     for k in 0..GROWTH_UPDATES {
         progress("growth", 0.05 + 0.3 * k as f64 / GROWTH_UPDATES as f64);
-        sim.run(SERVO_INTERVAL)?;
+        fl.run(SERVO_INTERVAL)?;
         let f = if k + 1 == GROWTH_UPDATES {
             1.0 / scale
         } else {
             g
         };
         scale *= f;
-        scale_radii(&mut sim, f)?;
+        fl.scale_radii(f)?;
     }
-    sim.run(4 * SERVO_INTERVAL)?;
-    dbg_line(&sim, "growth", target, t0);
+    fl.run(4 * SERVO_INTERVAL)?;
+    dbg_line(&fl, "growth", target, t0);
     // Servo at the soft modulus (σ0/E_soft is 50× larger than σ0/E*: a better
     // connected, faster relaxing packing).
     progress("isotropic stress", 0.1);
     let soft = SOFT_TOLERANCE;
-    let e0 = radius_servo(&mut sim, target, volume, soft, MAX_SERVO_STEPS)?;
+    let e0 = radius_servo(&mut fl, target, volume, soft, MAX_SERVO_STEPS)?;
     scale *= e0.scale;
-    dbg_line(
-        &sim,
-        &format!("soft servo conv {}", e0.converged),
-        target,
-        t0,
-    );
+    dbg_line(&fl, &format!("soft servo conv {}", e0.converged), target, t0);
     let mut enlarged = 0usize;
     for round in 0..FLOATER_ROUNDS {
         progress("floaters", 0.5 + 0.05 * round as f64);
         let cap = FLOATER_RADIUS_CAP * rmax * scale;
-        let k = enlarge_floaters(&mut sim, cap, 1e-4, rmax * scale)?;
+        let k = enlarge_floaters(&mut fl, cap, 1e-4, rmax * scale)?;
         if k == 0 {
             break;
         }
         enlarged += k;
-        let e = radius_servo(&mut sim, target, volume, soft, MAX_SERVO_STEPS / 4)?;
+        let e = radius_servo(&mut fl, target, volume, soft, MAX_SERVO_STEPS / 4)?;
         scale *= e.scale;
         dbg_line(
-            &sim,
+            &fl,
             &format!(
                 "soft floater round {round}: {k} enlarged, conv {}",
                 e.converged
@@ -986,7 +1007,7 @@ pub fn pack(
     // sits at the jamming point and keeps rearranging; its mean contact force decays by orders
     // of magnitude at fixed walls).
     progress("isotropic stress", 0.7);
-    set_material(&mut sim, e_real, 0.0);
+    fl.set_modulus(e_real);
     let loose = Tolerance {
         mean: 0.05,
         wall: 0.1,
@@ -994,18 +1015,30 @@ pub fn pack(
         hold: 2,
         min_steps: REAL_STAGE_STEPS,
     };
-    let e1 = radius_servo(&mut sim, target, volume, loose, REAL_STAGE_STEPS)?;
+    let e1 = radius_servo(&mut fl, target, volume, loose, REAL_STAGE_STEPS)?;
     scale *= e1.scale;
-    dbg_line(
-        &sim,
-        &format!("real servo conv {}", e1.converged),
-        target,
-        t0,
-    );
+    dbg_line(&fl, &format!("real servo conv {}", e1.converged), target, t0);
     // The friction (P&C step 4 "set the friction"; the walls stay frictionless) stops the creep
-    // and the packing settles.
-    let friction = packing_friction(rock);
-    set_material(&mut sim, e_real, friction);
+    // and the packing settles: from here on the full engine (shear springs, rotations), started
+    // at rest from the frictionless packing (whose contacts carry no shear force).
+    let mut mat = packing_material(rock);
+    mat.effective_modulus_pa = e_real;
+    mat.friction = packing_friction(rock);
+    let mut wall_mat = ContactMaterial::of(&mat);
+    wall_mat.friction = 0.0;
+    let mut particles = ParticleStore::new();
+    for (x, r) in fl.pos.iter().zip(&fl.radius) {
+        particles.push(*x, *r, mat.density_kg_m3, 0)?;
+    }
+    let settings = SimSettings {
+        density_scaling: true,
+        local_damping: 0.7,
+        timestep_factor: FRICTIONAL_TIMESTEP_FACTOR,
+        skin_m: Some(0.2 * rmin),
+        ..Default::default()
+    };
+    let frictionless_steps = fl.steps;
+    let mut sim = Simulation::new(particles, vec![mat], vessel.walls(wall_mat), settings)?;
     progress("equilibrium", 0.85);
     let tol = Tolerance {
         mean: MEAN_STRESS_TOLERANCE,
@@ -1025,7 +1058,7 @@ pub fn pack(
     progress("floaters", 0.85);
     let mut removed = 0usize;
     let stress_ok = |sim: &Simulation| {
-        let (s, worst) = wall_stress(sim, target);
+        let (s, worst) = wall_stress(&sim.walls, target);
         (s / target - 1.0).abs() <= MEAN_STRESS_TOLERANCE && worst <= WALL_STRESS_TOLERANCE
     };
     // Remove the last floaters, from a packing at σ0 only. A removed particle first becomes a
@@ -1086,7 +1119,7 @@ pub fn pack(
             t0,
         );
     }
-    let dem_steps = sim.step;
+    let dem_steps = frictionless_steps + sim.step;
     progress("ordering", 0.95);
     // Evaluate the contact forces of the final configuration once (nothing moves; the frictional
     // contacts keep their shear state): the reported stresses, ratio and floaters are those of
@@ -1099,7 +1132,7 @@ pub fn pack(
         .zip(&ghost)
         .filter(|(&c, &g)| c < 3 && !g)
         .count();
-    eq.stress = wall_stress(&sim, target).0;
+    eq.stress = wall_stress(&sim.walls, target).0;
     let wall_stress_pa: Vec<(String, Real)> = sim
         .walls
         .iter()
@@ -1138,7 +1171,7 @@ pub fn pack(
                 .map(|(_, s)| format!("{:.4}", s / target))
                 .collect::<Vec<_>>(),
             ufr,
-            sim.rebuilds,
+            fl.rebuilds + sim.rebuilds,
             t0.elapsed().as_secs_f64()
         );
     }

@@ -12,6 +12,7 @@
 
 pub mod genesis;
 pub mod mix;
+pub mod relax;
 pub mod rock;
 pub mod stats;
 pub mod texture;
