@@ -30,13 +30,21 @@
 //!    (particles or walls; the 3rd when the 4th is beyond the cap) with a relative overlap of
 //!    10⁻⁴, its radius capped at [`FLOATER_RADIUS_CAP`] `· Rmax`; then step 4 again
 //!    (≤ `MAX_SERVO_STEPS / 4`). The soft, frictionless packing absorbs the overlaps.
-//! 6. **Real modulus, frictionless.** The material and the walls get `E*` (contacts rebuilt: the
-//!    overlaps stay, the stress jumps 50-fold) and the servo shrinks the radii back to σ0 during
+//!
+//!    Stages 3–6 (and [`pack_spheres`]) run on [`crate::relax::Frictionless`], a solver for
+//!    frictionless spheres without rotation (the same normal stiffnesses, local damping and
+//!    density scaling as the engine, one loop over the Verlet candidates, no rebuild for a
+//!    radius update that stays inside the skin): a frictionless contact has no shear force and
+//!    no torque, so the general engine did several times the work.
+//! 6. **Real modulus, frictionless.** The particles and the walls get `E*` (the overlaps stay,
+//!    the stress jumps 50-fold) and the servo shrinks the radii back to σ0 during
 //!    [`REAL_STAGE_STEPS`] steps of frictionless relaxation at the real modulus (`converged`
 //!    when, at the end, the mean stress is within 5 %, every wall within 10 % and the ratio
 //!    ≤ 0.1, held for two checks).
 //! 7. **Friction** (P&C step 4, "set the friction": the volume-weighted mean of the minerals'
-//!    friction; the walls stay frictionless), from here on with the time-step factor
+//!    friction; the walls stay frictionless), from here on on the engine
+//!    ([`gtm_sim::Simulation`], started at rest from the frictionless packing) with the
+//!    time-step factor
 //!    [`FRICTIONAL_TIMESTEP_FACTOR`] (0.6; a sticking shear spring lowers the stable bound to
 //!    `1/√2`). At `σ0/E* ≈ 2·10⁻⁶` a frictionless packing sits at
 //!    the jamming point and keeps rearranging: with fixed walls and radii its mean contact force
@@ -71,14 +79,16 @@
 //! stderr (wall time, DEM steps, neighbour-list rebuilds, stresses, unbalanced-force ratio,
 //! floaters) and a summary of the specimen, `GTM_GENESIS_TRACE` to print every servo update.
 //!
-//! Cost (`docs/genesis.md`): the steps go to the frictionless stages 4–6: the servos of 4 and 5
-//! end when the unbalanced-force ratio of a near-jamming packing has come down to 0.1, stage 6
-//! is [`REAL_STAGE_STEPS`] long; the time-step factor 0.9 instead of the engine's 0.5 covers 1.8
-//! times more relaxation per step there.
+//! Cost (`docs/genesis.md`): most steps go to the frictionless stages 4–6 (the servos of 4 and
+//! 5 end when the unbalanced-force ratio of a near-jamming packing has come down to 0.1, stage 6
+//! is [`REAL_STAGE_STEPS`] long), now on the lean solver; the few hundred steps of the
+//! frictional stage 7 on the engine cost about as much as all of them on the 25 × 50 mm
+//! cylinder.
 //!
-//! Deterministic from the seed: the random numbers come from `rng_stream(seed, 1)`, and the
-//! simulation is bit-identical for any thread count.
+//! Deterministic from the seed: the random numbers come from `rng_stream(seed, 1)`, the
+//! frictionless solver is sequential, and the engine is bit-identical for any thread count.
 
+use crate::relax::{frictionless_wall_material, wall_gap, Frictionless};
 use crate::rock::{ParticleRule, Rock};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
@@ -88,7 +98,6 @@ use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
 use gtm_geom::walls::WallShape;
 use gtm_integrate::wall::WallMotion;
 use gtm_sim::{SimSettings, Simulation, Wall};
-use crate::relax::{frictionless_wall_material, wall_gap, Frictionless};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -115,17 +124,18 @@ pub const FRICTIONLESS_TIMESTEP_FACTOR: Real = 0.9;
 /// bound doubles to `ω_max² ≤ 8/h²` (the rotational sums `Σ k_s R²` enter `I'` the same way) and
 /// the step is stable for `f < 1/√2 ≈ 0.71`.
 pub const FRICTIONAL_TIMESTEP_FACTOR: Real = 0.6;
-/// DEM steps of the frictionless real-modulus stage (module docs, step 6), always run in full
-/// (the stage's old cap, `MAX_SERVO_STEPS / 2`, which it reached on most specimens; at
-/// [`FRICTIONLESS_TIMESTEP_FACTOR`] they are 1.8 times its old relaxation time). Its stress and
-/// unbalanced-force criteria are met by chance, when the limit cycle of the servo against the
-/// creeping stress of the near-jamming packing happens to stay inside them for two checks, and
-/// the floaters left depend on how long the packing relaxed: on the 12 mm box of the tests, with
-/// the criteria ending the stage, seeds 7 and 8 took 5,000 and 2,560 steps and removed 36 and 68
-/// of 872 particles (porosities 0.427 and 0.440, outside the 0.01 of the seed-equivalence test);
-/// with a fixed 2,800 steps (the old relaxation time) 52 and 67 (0.437 and 0.449); with 5,000,
-/// 36 and 43 (0.427 and 0.435).
-pub const REAL_STAGE_STEPS: u64 = 5_000;
+/// DEM steps of the frictionless real-modulus stage (module docs, step 6), always run in full.
+/// Its stress and unbalanced-force criteria are met by chance, when the limit cycle of the servo
+/// against the creeping stress of the near-jamming packing happens to stay inside them for two
+/// checks, and the floaters left depend on how long the packing relaxed: on the 12 mm box of the
+/// tests, with the criteria ending the stage, seeds 7 and 8 took 5,000 and 2,560 steps and removed
+/// 36 and 68 of 872 particles (porosities 0.427 and 0.440, outside the 0.01 of the
+/// seed-equivalence test), so the length is fixed. On the full engine (ALGORITHM_VERSION 5–6) it
+/// was 5,000 steps; on [`crate::relax::Frictionless`] (version 7, whose density-scaled masses
+/// are updated at every radius change and rebuild) 3,000 steps leave as few floaters on the
+/// 10 × 20 mm cylinder as the engine's 5,000 did (76/79/89 on seeds 1/2/3 against 80/108/108;
+/// 1,500 steps: 104–120; 5,000: 52–72), docs/genesis.md.
+pub const REAL_STAGE_STEPS: u64 = 3_000;
 /// Verlet skin of the frictionless stages, relative to the smallest radius of the cloud.
 pub const GENESIS_SKIN: Real = 0.2;
 /// Dead band of the radius servo, relative to the mean-stress tolerance of the stage: no
@@ -519,12 +529,7 @@ fn dbg_line(sim: &impl ServoTarget, what: &str, target: Real, t0: std::time::Ins
 /// Enlarge every floater (< 3 active contacts, walls included) to touch its 4th-nearest surface
 /// (3rd when the 4th lies beyond `cap`) with a relative overlap `overlap`, capped at `cap`.
 /// Returns how many were enlarged.
-fn enlarge_floaters(
-    sim: &mut Frictionless,
-    cap: Real,
-    overlap: Real,
-    rmax: Real,
-) -> Result<usize> {
+fn enlarge_floaters(sim: &mut Frictionless, cap: Real, overlap: Real, rmax: Real) -> Result<usize> {
     let is_f: Vec<bool> = sim.contact_counts().iter().map(|&c| c < 3).collect();
     if !is_f.iter().any(|&f| f) {
         return Ok(0);
@@ -601,6 +606,19 @@ fn three_core(sim: &Simulation, ghost: &[bool]) -> Vec<bool> {
         }
     }
     keep
+}
+
+/// Stop every particle (velocities and spins zero) and evaluate the contact forces of the
+/// configuration once: with no relative motion the frictional contacts keep their shear state,
+/// so the evaluation can be repeated and gives the same forces.
+fn evaluate_at_rest(sim: &mut Simulation) -> Result<()> {
+    for i in 0..sim.particles.len() {
+        sim.particles.vel[i] = Vec3::ZERO;
+        sim.particles.omega[i] = Vec3::ZERO;
+    }
+    sim.invalidate();
+    sim.compute_forces()?;
+    Ok(())
 }
 
 /// Mean stress of the assembly from an affine expansion: `M = (1/3V) Σ_c k_n d_c²` over the
@@ -871,7 +889,11 @@ pub fn pack_spheres(
     let vs: Real = sorted.iter().map(|r| 4.0 / 3.0 * PI * r.powi(3)).sum();
     let (s0, pos) = insert_scaled(vessel, &sorted, vs, Real::INFINITY, rng)?;
     let rmin = sorted.last().copied().unwrap_or(0.0) * s0;
-    let r0: Vec<Real> = sorted.iter().map(|r| r * s0).collect();
+    // Morton order for the contact loops: slot `k` holds the sphere `order[perm[k]]`.
+    let perm = gtm_geom::space_filling_order(&pos, 2.0 * sorted[0] * s0);
+    let order: Vec<usize> = perm.iter().map(|&k| order[k as usize]).collect();
+    let r0: Vec<Real> = perm.iter().map(|&k| sorted[k as usize] * s0).collect();
+    let pos: Vec<Vec3> = perm.iter().map(|&k| pos[k as usize]).collect();
     let mut sim = frictionless(vessel, pos, r0, modulus, rmin)?;
     let mut scale = s0;
     let s1 = (SPHERE_GROWTH_FRACTION * volume / vs).cbrt().max(s0);
@@ -955,7 +977,11 @@ pub fn pack(
     let e_real = pk.effective_modulus;
     let e_soft = e_real / SOFT_MODULUS_RATIO;
     let volume = vessel.volume();
-    let r0: Vec<Real> = radius0.iter().map(|r| r * s0).collect();
+    // Morton order of the cloud for the contact loops (the specimen is put in Morton order again
+    // at the end).
+    let perm = gtm_geom::space_filling_order(&pos, 2.0 * rmax * s0);
+    let r0: Vec<Real> = perm.iter().map(|&k| radius0[k as usize] * s0).collect();
+    let pos: Vec<Vec3> = perm.iter().map(|&k| pos[k as usize]).collect();
     let mut fl = frictionless(vessel, pos, r0, e_soft, rmin)?;
     let mut scale = s0;
     // Growth to the drawn radii (the porosity target) in GROWTH_UPDATES equal factors, one every
@@ -980,7 +1006,12 @@ pub fn pack(
     let soft = SOFT_TOLERANCE;
     let e0 = radius_servo(&mut fl, target, volume, soft, MAX_SERVO_STEPS)?;
     scale *= e0.scale;
-    dbg_line(&fl, &format!("soft servo conv {}", e0.converged), target, t0);
+    dbg_line(
+        &fl,
+        &format!("soft servo conv {}", e0.converged),
+        target,
+        t0,
+    );
     let mut enlarged = 0usize;
     for round in 0..FLOATER_ROUNDS {
         progress("floaters", 0.5 + 0.05 * round as f64);
@@ -1017,7 +1048,12 @@ pub fn pack(
     };
     let e1 = radius_servo(&mut fl, target, volume, loose, REAL_STAGE_STEPS)?;
     scale *= e1.scale;
-    dbg_line(&fl, &format!("real servo conv {}", e1.converged), target, t0);
+    dbg_line(
+        &fl,
+        &format!("real servo conv {}", e1.converged),
+        target,
+        t0,
+    );
     // The friction (P&C step 4 "set the friction"; the walls stay frictionless) stops the creep
     // and the packing settles: from here on the full engine (shear springs, rotations), started
     // at rest from the frictionless packing (whose contacts carry no shear force).
@@ -1111,6 +1147,9 @@ pub fn pack(
         sim.invalidate();
         eq = radius_servo(&mut sim, target, volume, tol, MAX_SERVO_STEPS / 4)?;
         scale *= eq.scale;
+        // The contacts of the configuration itself (the last step's contact outputs are those of
+        // the positions before its update, and a contact can open in it).
+        evaluate_at_rest(&mut sim)?;
         left = floaters(&sim, &ghost);
         dbg_line(
             &sim,
@@ -1121,11 +1160,10 @@ pub fn pack(
     }
     let dem_steps = frictionless_steps + sim.step;
     progress("ordering", 0.95);
-    // Evaluate the contact forces of the final configuration once (nothing moves; the frictional
-    // contacts keep their shear state): the reported stresses, ratio and floaters are those of
-    // the specimen handed on. Then drop the ghosts.
-    sim.invalidate();
-    sim.compute_forces()?;
+    // Evaluate the contact forces of the final configuration at rest (nothing moves; the
+    // frictional contacts keep their shear state): the reported stresses, ratio and floaters are
+    // those of the specimen handed on. Then drop the ghosts.
+    evaluate_at_rest(&mut sim)?;
     left = sim
         .contact_counts()
         .iter()

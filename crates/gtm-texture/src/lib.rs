@@ -34,7 +34,7 @@ use std::f64::consts::PI;
 use texture::{contact_classes, grow, mask, place_seeds, NO_GRAIN};
 
 /// Version of the genesis/texture algorithms, part of the cache key.
-pub const ALGORITHM_VERSION: u32 = 6;
+pub const ALGORITHM_VERSION: u32 = 7;
 
 /// What specimen to build.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -50,7 +50,13 @@ pub struct Frictionless {
     build_pos: Vec<Vec3>,
     build_radius: Vec<Real>,
     masses_stale: bool,
-    ufr: Real,
+    /// Normal stiffness of each candidate pair ([`pair_stiffness`]), recomputed with the masses
+    /// whenever a radius or the modulus changed or the list was rebuilt.
+    kn: Vec<Real>,
+    /// Per wall, the particles within the skin of it at the last build.
+    near_wall: Vec<Vec<u32>>,
+    /// Mean force of the active contacts at the last force evaluation (0: none).
+    mean_contact_force: Real,
     /// DEM steps taken.
     pub steps: u64,
     /// Candidate-list builds.
@@ -119,7 +125,9 @@ impl Frictionless {
             skin,
             nl: NeighbourList::new(BroadPhaseKind::CellGrid, skin),
             masses_stale: true,
-            ufr: 0.0,
+            kn: Vec::new(),
+            near_wall: Vec::new(),
+            mean_contact_force: 0.0,
             steps: 0,
             rebuilds: 0,
         })
@@ -158,7 +166,7 @@ impl Frictionless {
         Ok(())
     }
 
-    /// Scale every radius by `f` (masses follow at the next step).
+    /// Scale every radius by `f` (masses and stiffnesses follow at the next step).
     ///
     /// # Errors
     /// A resulting radius not finite and positive.
@@ -177,7 +185,12 @@ impl Frictionless {
     /// Unbalanced-force ratio of the last force evaluation: mean `|F_i|` over the particles over
     /// the mean contact force `|F_c|` of the active contacts (0 without contacts).
     pub fn unbalanced_force_ratio(&self) -> Real {
-        self.ufr
+        if self.mean_contact_force > 0.0 {
+            let fu: Real = self.force.iter().map(|f| f.length()).sum();
+            fu / self.len() as Real / self.mean_contact_force
+        } else {
+            0.0
+        }
     }
 
     /// The Verlet candidates of the last build, `[i, j]` with `i < j`.
@@ -207,30 +220,33 @@ impl Frictionless {
         if self.build_pos.len() != self.len() {
             return true;
         }
+        // |Δx| + max(0, ΔR) > skin/2, without a square root.
         let half = 0.5 * self.skin;
         (0..self.len()).any(|i| {
-            let moved = (self.pos[i] - self.build_pos[i]).length()
-                + (self.radius[i] - self.build_radius[i]).max(0.0);
-            !(moved <= half)
+            let left = half - (self.radius[i] - self.build_radius[i]).max(0.0);
+            let d2 = (self.pos[i] - self.build_pos[i]).length_squared();
+            !(left >= 0.0 && d2 <= left * left)
         })
     }
 
     /// The density-scaled inverse masses `1/m'_i = 2 f² / K_i` (module docs).
     fn update_masses(&mut self) {
-        let (p, r, e) = (&self.pos, &self.radius, self.modulus);
+        let (r, e) = (&self.radius, self.modulus);
         let mut k = vec![0.0; self.len()];
+        self.kn.clear();
         for &[i, j] in self.nl.candidates() {
             let (i, j) = (i as usize, j as usize);
             let kn = pair_stiffness(e, r[i], r[j]);
+            self.kn.push(kn);
             k[i] += kn;
             k[j] += kn;
         }
-        for i in 0..self.len() {
-            for w in &self.walls {
-                if wall_gap(&w.shape, p[i]) - r[i] < self.skin {
-                    k[i] += PI * r[i] * e;
-                }
+        for near in &self.near_wall {
+            for &i in near {
+                k[i as usize] += PI * r[i as usize] * e;
             }
+        }
+        for i in 0..self.len() {
             if k[i] == 0.0 {
                 k[i] = 0.5 * PI * r[i] * e;
             }
@@ -249,6 +265,16 @@ impl Frictionless {
             self.nl.rebuild(&self.pos, &self.radius);
             self.build_pos.clone_from(&self.pos);
             self.build_radius.clone_from(&self.radius);
+            let (p, r, skin) = (&self.pos, &self.radius, self.skin);
+            self.near_wall = self
+                .walls
+                .iter()
+                .map(|w| {
+                    (0..p.len() as u32)
+                        .filter(|&i| wall_gap(&w.shape, p[i as usize]) - r[i as usize] < skin)
+                        .collect()
+                })
+                .collect();
             self.rebuilds += 1;
             self.masses_stale = true;
         }
@@ -304,14 +330,14 @@ impl Frictionless {
         counts.fill(0);
         let mut fc = 0.0;
         let mut nc = 0usize;
-        for &[i, j] in self.nl.candidates() {
+        for (&[i, j], &kn) in self.nl.candidates().iter().zip(&self.kn) {
             let (i, j) = (i as usize, j as usize);
             let d = p[j] - p[i];
             let s = r[i] + r[j];
             let d2 = d.length_squared();
             if d2 < s * s && d2 > 0.0 {
                 let dist = d2.sqrt();
-                let f = pair_stiffness(e, r[i], r[j]) * (s - dist);
+                let f = kn * (s - dist);
                 let fv = d * (f / dist);
                 force[i] -= fv;
                 force[j] += fv;
@@ -321,11 +347,12 @@ impl Frictionless {
                 nc += 1;
             }
         }
-        for w in self.walls.iter_mut() {
+        for (w, near) in self.walls.iter_mut().zip(&self.near_wall) {
             w.normal_force = 0.0;
             w.contacts = 0;
             let mut sum = 0.0;
-            for i in 0..p.len() {
+            for &i in near {
+                let i = i as usize;
                 let overlap = r[i] - wall_gap(&w.shape, p[i]);
                 if overlap > 0.0 {
                     let f = PI * r[i] * e * overlap;
@@ -339,12 +366,7 @@ impl Frictionless {
             }
             w.normal_force = sum;
         }
-        let fu: Real = force.iter().map(|f| f.length()).sum();
-        self.ufr = if nc > 0 && fc > 0.0 {
-            (fu / p.len() as Real) / (fc / nc as Real)
-        } else {
-            0.0
-        };
+        self.mean_contact_force = if nc > 0 { fc / nc as Real } else { 0.0 };
     }
 }
 
@@ -402,10 +424,7 @@ mod tests {
     use crate::genesis::Vessel;
 
     fn box_walls(size: Real, e: Real) -> Vec<Wall> {
-        Vessel::Box {
-            size_m: [size; 3],
-        }
-        .walls(frictionless_wall_material(e))
+        Vessel::Box { size_m: [size; 3] }.walls(frictionless_wall_material(e))
     }
 
     #[test]
@@ -452,7 +471,10 @@ mod tests {
         let bottom = f.walls.iter().find(|w| w.name == "bottom").unwrap();
         let expect = PI * r * e * 0.01;
         assert!((bottom.normal_force - expect).abs() < 1e-9 * expect);
-        assert!((bottom.stress() - expect).abs() < 1e-9 * expect, "area 1 m²");
+        assert!(
+            (bottom.stress() - expect).abs() < 1e-9 * expect,
+            "area 1 m²"
+        );
         assert_eq!(f.contact_counts(), &[1]);
         // One particle, one contact: |F| equals the contact force, ratio 1.
         assert!((f.unbalanced_force_ratio() - 1.0).abs() < 1e-12);
@@ -467,9 +489,16 @@ mod tests {
             height_m: 1.0,
         }
         .walls(frictionless_wall_material(e));
-        let mut f =
-            Frictionless::new(vec![Vec3::new(0.45, 0.0, 0.5)], vec![0.1], walls, e, 0.7, 0.9, 0.01)
-                .unwrap();
+        let mut f = Frictionless::new(
+            vec![Vec3::new(0.45, 0.0, 0.5)],
+            vec![0.1],
+            walls,
+            e,
+            0.7,
+            0.9,
+            0.01,
+        )
+        .unwrap();
         f.step().unwrap();
         let lateral = f.walls.iter().find(|w| w.name == "lateral").unwrap();
         let expect = PI * 0.1 * e * 0.05;
@@ -493,8 +522,16 @@ mod tests {
             radius.push(0.16 + 0.001 * k as Real);
         }
         let walls = box_walls(1.0, e);
-        let mut a = Frictionless::new(pos.clone(), radius.clone(), walls.clone(), e, 0.7, 0.9, 0.02)
-            .unwrap();
+        let mut a = Frictionless::new(
+            pos.clone(),
+            radius.clone(),
+            walls.clone(),
+            e,
+            0.7,
+            0.9,
+            0.02,
+        )
+        .unwrap();
         let mut b = Frictionless::new(pos, radius, walls, e, 0.7, 0.9, 0.02).unwrap();
         a.run(100).unwrap();
         b.run(100).unwrap();
@@ -502,7 +539,10 @@ mod tests {
         let builds = a.rebuilds;
         a.scale_radii(1.0 + 1e-5).unwrap();
         a.step().unwrap();
-        assert_eq!(a.rebuilds, builds, "a small radius update stays inside the skin");
+        assert_eq!(
+            a.rebuilds, builds,
+            "a small radius update stays inside the skin"
+        );
         a.scale_radii(1.2).unwrap();
         a.step().unwrap();
         assert_eq!(a.rebuilds, builds + 1, "a large one does not");
@@ -517,8 +557,8 @@ mod tests {
         let e = Frictionless::new(vec![Vec3::ZERO], vec![1.0], w.clone(), 1e9, 0.7, 1.5, 0.1)
             .unwrap_err();
         assert!(e.to_string().contains("factor"), "{e}");
-        let e = Frictionless::new(vec![Vec3::ZERO], vec![1.0, 2.0], w, 1e9, 0.7, 0.9, 0.1)
-            .unwrap_err();
+        let e =
+            Frictionless::new(vec![Vec3::ZERO], vec![1.0, 2.0], w, 1e9, 0.7, 0.9, 0.1).unwrap_err();
         assert!(e.to_string().contains("radius"), "{e}");
     }
 }
