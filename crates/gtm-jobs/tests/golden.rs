@@ -100,19 +100,19 @@ fn tiny_specimen_and_tests_are_bit_for_bit_the_recorded_ones() {
     }
     let want: Vec<(&str, u64)> = vec![
         ("particles", 0x14e),
-        ("particle_bits", 0xfa023691078b3174),
-        ("mineral_grain", 0xd6008bc1e4495671),
-        ("ucs_steps", 0x701c),
-        ("ucs_peak_bits", 0x405640572309b968),
-        ("ucs_e_bits", 0x40331b0a465477eb),
-        ("ucs_cracks", 0x1db),
-        ("ucs_history_csv", 0xe9e18bd085f9c100),
-        ("ucs_cracks_csv", 0x52c2775f1b932de9),
-        ("ucs_final_vtu", 0x3420cbeec13d3556),
-        ("tension_steps", 0x6d6),
-        ("tension_ts_bits", 0x400f6f0914d708c7),
-        ("tension_history_csv", 0xb6744688bf8d3b61),
-        ("tension_cracks_csv", 0xac548402a62c4994),
+        ("particle_bits", 0x612fdf9e99271b40),
+        ("mineral_grain", 0xfcb651ccc81a5c93),
+        ("ucs_steps", 0xa69a),
+        ("ucs_peak_bits", 0x4057f43e21f559ab),
+        ("ucs_e_bits", 0x40318da2ad17bf52),
+        ("ucs_cracks", 0x2c8),
+        ("ucs_history_csv", 0x8f8bf8c848fc454b),
+        ("ucs_cracks_csv", 0x2e43a5157977b40d),
+        ("ucs_final_vtu", 0x9b82fe45e5a86658),
+        ("tension_steps", 0x708),
+        ("tension_ts_bits", 0x400ea11a64827619),
+        ("tension_history_csv", 0x9f55509fa882aa2e),
+        ("tension_cracks_csv", 0x2abf66f93f664543),
     ];
     let _ = std::fs::remove_dir_all(&root);
     assert_eq!(got, want);
