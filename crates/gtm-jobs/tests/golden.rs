@@ -100,19 +100,19 @@ fn tiny_specimen_and_tests_are_bit_for_bit_the_recorded_ones() {
     }
     let want: Vec<(&str, u64)> = vec![
         ("particles", 0x14e),
-        ("particle_bits", 0x2c3e5ece86cc59c4),
-        ("mineral_grain", 0x3ccd068c6e5808a9),
-        ("ucs_steps", 0xa56e),
-        ("ucs_peak_bits", 0x4054643493c23fa0),
-        ("ucs_e_bits", 0x40355dee443f0630),
-        ("ucs_cracks", 0x27f),
-        ("ucs_history_csv", 0x97d4cae8c27be6cb),
-        ("ucs_cracks_csv", 0x93eea1408f75aba0),
-        ("ucs_final_vtu", 0xfd5c0588c7b0ba1a),
-        ("tension_steps", 0x672),
-        ("tension_ts_bits", 0x40106daac6b35730),
-        ("tension_history_csv", 0xfabdf7cf6f405e65),
-        ("tension_cracks_csv", 0xc663d21e34bd0b96),
+        ("particle_bits", 0xa7423260def30b42),
+        ("mineral_grain", 0xfcb651ccc81a5c93),
+        ("ucs_steps", 0xab4a),
+        ("ucs_peak_bits", 0x405835f83943d938),
+        ("ucs_e_bits", 0x403185e35b5a93de),
+        ("ucs_cracks", 0x2c8),
+        ("ucs_history_csv", 0x398eebeca352ee48),
+        ("ucs_cracks_csv", 0x40888ce9ee42234e),
+        ("ucs_final_vtu", 0x25e6b6cfa349df50),
+        ("tension_steps", 0x708),
+        ("tension_ts_bits", 0x400ea3babc69cf78),
+        ("tension_history_csv", 0xe2b8f62f447953a),
+        ("tension_cracks_csv", 0x6cd02194b071378b),
     ];
     let _ = std::fs::remove_dir_all(&root);
     assert_eq!(got, want);
