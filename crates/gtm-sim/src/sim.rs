@@ -233,6 +233,22 @@ impl Simulation {
         self.skin
     }
 
+    /// Change the Verlet skin \[m\] (and `settings.skin_m`) of a built simulation: the
+    /// neighbour list is made anew and rebuilt at the next step. Bonded contacts keep their
+    /// topology; frictional contacts survive the rebuild as after any other.
+    ///
+    /// # Errors
+    /// [`GtmError::InvalidInput`](gtm_core::GtmError::InvalidInput) naming `skin_m` when the
+    /// skin is not finite and positive.
+    pub fn set_skin(&mut self, skin_m: Real) -> Result<()> {
+        require_positive("skin_m", skin_m)?;
+        self.skin = skin_m;
+        self.settings.skin_m = Some(skin_m);
+        self.nl = NeighbourList::new(self.settings.broad_phase, skin_m);
+        self.invalidate();
+        Ok(())
+    }
+
     /// The frictional ball–ball contact bucket.
     pub fn linear_contacts(&self) -> &Bucket<Linear> {
         &self.linear
@@ -324,6 +340,22 @@ pub(crate) mod tests {
 
     /// The memory report counts each bucket's arrays and, for flat joints larger than the inline
     /// layout, the element states on the heap; an empty bucket costs nothing.
+    /// A new skin replaces the default (10 % of the mean radius) and the pair, 1 µm apart,
+    /// still becomes a contact at the next step; a zero skin is refused by name.
+    #[test]
+    fn set_skin_replaces_the_skin_and_the_list_is_rebuilt() {
+        let mut sim = pair_sim();
+        assert_eq!(sim.skin(), 0.1e-3);
+        sim.set_skin(0.05e-3).unwrap();
+        assert_eq!(sim.skin(), 0.05e-3);
+        assert_eq!(sim.settings.skin_m, Some(0.05e-3));
+        sim.step().unwrap();
+        assert_eq!(sim.linear_contacts().len(), 1);
+        let e = sim.set_skin(0.0).unwrap_err().to_string();
+        assert!(e.contains("skin_m"), "{e}");
+        assert_eq!(sim.skin(), 0.05e-3);
+    }
+
     #[test]
     fn memory_use_counts_buckets_and_heap() {
         use std::mem::size_of;
