@@ -70,6 +70,9 @@ pub struct Series {
     pub style: SeriesStyle,
     /// The y axis the series is scaled against.
     pub axis: YAxis,
+    /// Error bars: the half-width of point `k`'s bar, drawn from `y − e` to `y + e` with caps
+    /// (empty: none; a missing, zero or non-finite entry draws no bar at that point).
+    pub y_errors: Vec<f64>,
 }
 
 impl Series {
@@ -86,7 +89,23 @@ impl Series {
             colour,
             style,
             axis: YAxis::Left,
+            y_errors: Vec::new(),
         }
+    }
+
+    /// The same series with error bars of half-width `errors[k]` at point `k`.
+    pub fn with_y_errors(mut self, errors: Vec<f64>) -> Self {
+        self.y_errors = errors;
+        self
+    }
+
+    /// The ends `(x, y − e)`, `(x, y + e)` of the error bar of each point that has one.
+    fn error_bars(&self) -> impl Iterator<Item = ((f64, f64), (f64, f64))> + '_ {
+        self.points
+            .iter()
+            .zip(&self.y_errors)
+            .filter(|(_, e)| e.is_finite() && **e > 0.0)
+            .map(|(&(x, y), &e)| ((x, y - e), (x, y + e)))
     }
 
     /// A series from separate x and y columns (paired up to the shorter one).
@@ -432,7 +451,16 @@ impl LinePlot {
             YAxis::Right => self.y2_range,
         };
         let on_axis = self.series.iter().filter(|s| s.axis == axis);
-        let data = extent(on_axis.flat_map(|s| self.shown(s).map(|p| p.1)));
+        let ys = self.y_scale_of(axis);
+        let xs = self.x_scale;
+        let data = extent(on_axis.flat_map(|s| {
+            let bars = s
+                .error_bars()
+                .filter(move |(a, _)| xs.map(a.0).is_some())
+                .flat_map(|(a, b)| [a.1, b.1])
+                .filter(move |y| ys.map(*y).is_some());
+            self.shown(s).map(|p| p.1).chain(bars)
+        }));
         Axis::new(fixed, data, target, self.y_scale_of(axis))
     }
 
@@ -572,6 +600,27 @@ impl LinePlot {
                 runs.iter().map(|r| r.iter().map(to_px).collect()).collect();
             let lw = line_width as i32;
             let stroke = rgb(sr.colour).stroke_width(1);
+            // Error bars: the clipped vertical segment, and a cap at each end inside the area.
+            let cap = marker as i32 + 1;
+            for (a, b) in sr.error_bars() {
+                let (Some(ax), Some(ay), Some(by)) = (x.map(a.0), ya.map(a.1), ya.map(b.1)) else {
+                    continue;
+                };
+                let Some((p, q)) = clip_segment((ax, ay), (ax, by), rect) else {
+                    continue;
+                };
+                let (p, q) = (to_px(&p), to_px(&q));
+                for dx in (0..lw).map(|i| i - (lw - 1) / 2) {
+                    let bar = vec![(p.0 + dx, p.1), (q.0 + dx, q.1)];
+                    area.draw(&PathElement::new(bar, stroke)).map_err(fail)?;
+                }
+                for (end, at) in [(ay, p), (by, q)] {
+                    if end >= y0 && end <= y1 {
+                        let c = vec![(at.0 - cap, at.1), (at.0 + cap, at.1)];
+                        area.draw(&PathElement::new(c, stroke)).map_err(fail)?;
+                    }
+                }
+            }
             for run in &pixel_runs {
                 for (dx, dy) in (0..lw * lw).map(|i| (i % lw - (lw - 1) / 2, i / lw - (lw - 1) / 2))
                 {

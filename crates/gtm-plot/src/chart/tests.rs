@@ -312,6 +312,77 @@ fn lines_leaving_a_fixed_range_are_clipped_at_its_edge() {
     );
 }
 
+/// An error bar spans `y ± e` at its point's x, with caps, is clipped at a fixed range, and
+/// widens the automatic y range to its ends.
+#[test]
+fn error_bars_span_their_half_width_and_widen_the_range() {
+    // One marker at (1, 5) with half-width 3 on 0..2 × 0..10: the bar from y = 2 to y = 8.
+    let bar = |e: Vec<f64>, y_max: f64| {
+        LinePlot::new("", "", "")
+            .with(
+                Series::new("", vec![(1.0, 5.0)], PALETTE[0], SeriesStyle::Markers)
+                    .with_y_errors(e),
+            )
+            .x_range(0.0, 2.0)
+            .y_range(0.0, y_max)
+    };
+    let (c, f) = drawn(&bar(vec![3.0], 10.0), 400, 300);
+    let [px, py, pw, ph] = f.area;
+    let blue = |c: &Canvas, r: [i64; 4]| count_if(c, r, |p| p[2] > p[0].saturating_add(20));
+    // Pixel row of a y value, pixel column of x = 1.
+    let row = |y: f64| py + ((10.0 - y) / 10.0 * ph as f64).round() as i64;
+    let col = px + pw / 2;
+    // Inside the bar, away from the marker: coloured pixels on every row from y 2.3 to 4.
+    for y in [2.3, 3.0, 4.0, 6.0, 7.7] {
+        assert!(
+            blue(&c, [col - 3, row(y), 7, 1]) > 0,
+            "bar missing at y = {y}"
+        );
+    }
+    // Beyond its ends: nothing (above y 8.3 and below 1.7).
+    assert_eq!(blue(&c, [px, py, pw, row(8.3) - py]), 0, "above the bar");
+    assert_eq!(
+        blue(&c, [px, row(1.7), pw, py + ph - row(1.7)]),
+        0,
+        "below the bar"
+    );
+    // The caps are wider than the bar.
+    assert!(blue(&c, [col - 12, row(8.0) - 1, 24, 3]) > blue(&c, [col - 12, row(7.0) - 1, 24, 3]));
+    // Without errors only the marker is drawn.
+    let (plain, _) = drawn(&bar(vec![], 10.0), 400, 300);
+    assert_eq!(blue(&plain, [col - 3, row(3.0), 7, 1]), 0);
+    assert_eq!(blue(&plain, [col - 3, row(7.0), 7, 1]), 0);
+    // Clipped at a fixed range ending at 6: up to the top edge, no cap there.
+    let (clipped, f2) = drawn(&bar(vec![3.0], 6.0), 400, 300);
+    let [qx, qy, qw, _] = f2.area;
+    assert!(blue(&clipped, [qx + qw / 2 - 3, qy, 7, 2]) > 0);
+    assert_eq!(
+        blue(&clipped, [qx, 0, qw, qy - 1]),
+        0,
+        "nothing above the area"
+    );
+    // The automatic range includes the bar's ends.
+    let auto = LinePlot::new("", "", "").with(
+        Series::new(
+            "",
+            vec![(1.0, 5.0), (2.0, 5.5)],
+            PALETTE[0],
+            SeriesStyle::Markers,
+        )
+        .with_y_errors(vec![3.0, f64::NAN]),
+    );
+    let y = auto.y_axis(YAxis::Left, 5);
+    assert!(y.ticks.lo <= 2.0 && y.ticks.hi >= 8.0, "{:?}", y.ticks);
+    let none = LinePlot::new("", "", "").with(Series::new(
+        "",
+        vec![(1.0, 5.0), (2.0, 5.5)],
+        PALETTE[0],
+        SeriesStyle::Markers,
+    ));
+    let y = none.y_axis(YAxis::Left, 5);
+    assert!(y.ticks.lo > 2.0 && y.ticks.hi < 8.0, "{:?}", y.ticks);
+}
+
 #[test]
 fn secondary_axis_scales_its_series_and_draws_labels() {
     let cracks: Vec<(f64, f64)> = (0..=50)
