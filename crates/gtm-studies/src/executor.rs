@@ -31,6 +31,11 @@
 //!   parallelises its force pass with rayon) does not compete with the other cases for the
 //!   cores. gtm simulations are bit-identical for any thread count, so the thread choice never
 //!   changes a result (it is recorded in the run file all the same).
+//! * **Batch runs** ([`crate::batch`]): a case can also be computed elsewhere, one process per
+//!   case, by [`Study::compute`] (the function [`Study::run`] calls for every case it runs), and
+//!   its run file checked ([`Study::check_run_file`]) and copied back. A study run with
+//!   [`Study::only_reuse`] then takes every case from its run file, finished or failed, and
+//!   computes none.
 
 use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;
@@ -132,6 +137,9 @@ pub struct Study {
     pub rerun: bool,
     /// Print one line per case to stderr.
     pub verbose: bool,
+    /// Compute no case: take every case from its run file, finished or failed (after
+    /// [`crate::batch::collect`]); a case without a valid run file is an error that names it.
+    pub only_reuse: bool,
 }
 
 /// The number of cores (rayon's view, which honours `RAYON_NUM_THREADS`).
@@ -158,6 +166,7 @@ impl Study {
             fail_fast: false,
             rerun: false,
             verbose: true,
+            only_reuse: false,
         }
     }
 
@@ -204,13 +213,118 @@ impl Study {
         &self,
         case: &C,
     ) -> Option<RunFile<C, O>> {
+        self.load_any(case)
+            .filter(|f: &RunFile<C, O>| f.outcome.finished().is_some())
+    }
+
+    /// An earlier run of `case`, finished or failed, if its file exists, parses and holds the
+    /// same case and version.
+    pub fn load_any<C: StudyCase, O: DeserializeOwned>(&self, case: &C) -> Option<RunFile<C, O>> {
         let path = self.run_file_path(case).ok()?;
         let text = std::fs::read_to_string(path).ok()?;
         let file: RunFile<C, O> = serde_json::from_str(&text).ok()?;
         let inputs = self.inputs_ron(case).ok()?;
         let same = file.key == key_hex(gtm_texture::fnv1a64(inputs.as_bytes()))
             && (file.inputs_ron.is_empty() || file.inputs_ron == inputs);
-        (same && file.version == self.version && file.outcome.finished().is_some()).then_some(file)
+        (same && file.version == self.version).then_some(file)
+    }
+
+    /// Read the run file at `path` (written by [`Study::compute`] somewhere else) and check that
+    /// it belongs to this study: its `study` and `version` are this study's, its `key` is the
+    /// file name and the hash of its `inputs_ron`, and `inputs_ron` is the RON text of its
+    /// `case`. Returns the file and its text (to be copied as it is).
+    ///
+    /// # Errors
+    /// Naming the file and the field: unreadable, not a run file of this case type (the JSON
+    /// error with its line and column), or a field that does not match.
+    pub fn check_run_file<C: StudyCase, O: DeserializeOwned>(
+        &self,
+        path: &Path,
+    ) -> Result<(RunFile<C, O>, String)> {
+        let shown = path.display();
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading run file {shown}"))?;
+        let file: RunFile<C, O> = serde_json::from_str(&text).map_err(|e| {
+            anyhow::anyhow!(
+                "run file {shown}: not a run file of study {}: {e}",
+                self.name
+            )
+        })?;
+        let bad = |field: &str, value: &dyn std::fmt::Display, want: &dyn std::fmt::Display| {
+            anyhow::anyhow!("run file {shown}: `{field}` is {value}, expected {want}")
+        };
+        if file.study != self.name {
+            return Err(bad("study", &file.study, &self.name));
+        }
+        if file.version != self.version {
+            return Err(bad("version", &file.version, &self.version));
+        }
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        if file.key != stem {
+            return Err(bad("key", &file.key, &format!("{stem} (the file name)")));
+        }
+        let inputs = self.inputs_ron(&file.case)?;
+        if file.inputs_ron != inputs {
+            return Err(bad(
+                "inputs_ron",
+                &"not the RON text of `case`",
+                &"the text the key was computed from",
+            ));
+        }
+        let key = key_hex(gtm_texture::fnv1a64(inputs.as_bytes()));
+        if file.key != key {
+            return Err(bad(
+                "key",
+                &file.key,
+                &format!("{key} (the hash of `inputs_ron`)"),
+            ));
+        }
+        Ok((file, text))
+    }
+
+    /// Compute one case with `run` inside its own pool of [`Study::threads_per_case`] threads,
+    /// catching errors and panics, and return its run file (not written: see
+    /// [`write_run_file`]). Every case a study runs goes through here, locally
+    /// ([`Study::run`]) or as a batch job ([`crate::batch::run_job_file`]).
+    ///
+    /// # Errors
+    /// When the key cannot be computed or the thread pool cannot be built.
+    pub fn compute<C, O, F>(&self, case: &C, run: F) -> Result<RunFile<C, O>>
+    where
+        C: StudyCase,
+        F: Fn(&C) -> Result<O> + Sync,
+        O: Send,
+    {
+        let inputs_ron = self.inputs_ron(case)?;
+        let key = gtm_texture::fnv1a64(inputs_ron.as_bytes());
+        let threads = self.threads_per_case.max(1);
+        let inner = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .context("building a case's thread pool")?;
+        let t0 = Instant::now();
+        let result = inner.install(|| catch_unwind(AssertUnwindSafe(|| run(case))));
+        let run_time_s = t0.elapsed().as_secs_f64();
+        let outcome = match result {
+            Ok(Ok(o)) => RunOutcome::Finished(o),
+            Ok(Err(e)) => RunOutcome::Failed {
+                error: format!("{e:#}"),
+            },
+            Err(panic) => RunOutcome::Failed {
+                error: format!("panicked: {}", panic_message(&panic)),
+            },
+        };
+        Ok(RunFile {
+            key: key_hex(key),
+            study: self.name.clone(),
+            version: self.version,
+            label: case.label(),
+            inputs_ron,
+            case: case.clone(),
+            outcome,
+            run_time_s,
+            threads,
+        })
     }
 
     /// Run every case not finished before, in parallel, and return all of them in the order of
@@ -238,9 +352,32 @@ impl Study {
                 eprintln!("[{}] {line}", self.name);
             }
         };
+        if self.only_reuse {
+            let mut missing = Vec::new();
+            let mut runs = Vec::new();
+            for case in cases {
+                match self.load_any::<C, O>(case) {
+                    Some(file) => runs.push(Some(CaseRun { file, reused: true })),
+                    None => missing.push(format!(
+                        "{} ({})",
+                        case.label(),
+                        self.run_file_path(case)?.display()
+                    )),
+                }
+            }
+            if !missing.is_empty() {
+                anyhow::bail!(
+                    "{} of {} case(s) of study {} have no valid run file: {}",
+                    missing.len(),
+                    total,
+                    self.name,
+                    missing.join(", ")
+                );
+            }
+            say(format!("{total} case(s) taken from their run files"));
+            return Ok(runs);
+        }
         let one = |case: &C| -> Result<Option<CaseRun<C, O>>> {
-            let inputs_ron = self.inputs_ron(case)?;
-            let key = gtm_texture::fnv1a64(inputs_ron.as_bytes());
             if let Some(file) = (!self.rerun)
                 .then(|| self.load_finished::<C, O>(case))
                 .flatten()
@@ -257,51 +394,17 @@ impl Study {
             }
             let label = case.label();
             say(format!("start {label}"));
-            let threads = self.threads_per_case.max(1);
-            let inner = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .context("building a case's thread pool")?;
-            let t0 = Instant::now();
-            let result = inner.install(|| catch_unwind(AssertUnwindSafe(|| run(case))));
-            let run_time_s = t0.elapsed().as_secs_f64();
-            let outcome = match result {
-                Ok(Ok(o)) => RunOutcome::Finished(o),
-                Ok(Err(e)) => RunOutcome::Failed {
-                    error: format!("{e:#}"),
-                },
-                Err(panic) => RunOutcome::Failed {
-                    error: format!("panicked: {}", panic_message(&panic)),
-                },
-            };
-            if outcome.finished().is_none() && self.fail_fast {
+            let file = self.compute(case, &run)?;
+            if file.outcome.finished().is_none() && self.fail_fast {
                 stop.store(true, Ordering::Relaxed);
             }
-            let file = RunFile {
-                key: key_hex(key),
-                study: self.name.clone(),
-                version: self.version,
-                label: label.clone(),
-                inputs_ron,
-                case: case.clone(),
-                outcome,
-                run_time_s,
-                threads,
-            };
-            let path = self.runs_dir().join(format!("{}.json", file.key));
-            if serde_json::to_string(&file)
-                .ok()
-                .and_then(|t| serde_json::from_str::<RunFile<C, O>>(&t).ok())
-                .is_none()
-            {
+            if !write_run_file(&self.runs_dir(), &file)? {
                 say(format!(
                     "warning: the result of {label} does not read back from JSON (a non-finite \
                      number?); it will be run again next time"
                 ));
             }
-            gtm_io::atomic::write_json_atomic(&path, &file)
-                .map_err(|e| anyhow::anyhow!("{e}"))
-                .with_context(|| format!("writing the run file of {label}"))?;
+            let run_time_s = file.run_time_s;
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
             match file.outcome.error() {
                 None => say(format!("[{k}/{total}] {label}: done in {run_time_s:.1} s")),
@@ -353,6 +456,27 @@ impl Study {
         ));
         Ok(results)
     }
+}
+
+/// Write `file` atomically as `<dir>/<key>.json`; returns whether it reads back from JSON (a
+/// non-finite number in an output does not, and the case is then run again next time).
+///
+/// # Errors
+/// When the file cannot be written (the message names the case).
+pub fn write_run_file<C, O>(dir: &Path, file: &RunFile<C, O>) -> Result<bool>
+where
+    C: Serialize + DeserializeOwned,
+    O: Serialize + DeserializeOwned,
+{
+    let path = dir.join(format!("{}.json", file.key));
+    let reads_back = serde_json::to_string(file)
+        .ok()
+        .and_then(|t| serde_json::from_str::<RunFile<C, O>>(&t).ok())
+        .is_some();
+    gtm_io::atomic::write_json_atomic(&path, file)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("writing the run file of {}", file.label))?;
+    Ok(reads_back)
 }
 
 /// The result of one case while the study runs.
@@ -568,6 +692,92 @@ mod tests {
             second[2].as_ref().unwrap().file.outcome,
             RunOutcome::Finished(2)
         );
+    }
+
+    /// With `only_reuse` every case comes from its run file, finished or failed, and none is
+    /// computed; a case without a run file is an error that names it.
+    #[test]
+    fn only_reuse_computes_nothing_and_names_missing_cases() {
+        let d = TempDir::new("reuse");
+        let s = study(d.path());
+        let cs = cases();
+        let f = |c: &Fake| -> Result<u32> {
+            if c.id == 2 {
+                anyhow::bail!("two fails");
+            }
+            Ok(c.id)
+        };
+        s.run(&cs, f).unwrap();
+        let offline = Study {
+            only_reuse: true,
+            ..s.clone()
+        };
+        let ran = AtomicUsize::new(0);
+        let g = |_: &Fake| -> Result<u32> {
+            ran.fetch_add(1, Ordering::SeqCst);
+            Ok(99)
+        };
+        let runs = offline.run(&cs, g).unwrap();
+        assert_eq!(ran.load(Ordering::SeqCst), 0);
+        assert!(runs.iter().all(|r| r.as_ref().unwrap().reused));
+        assert_eq!(
+            runs[2].as_ref().unwrap().file.outcome.error(),
+            Some("two fails")
+        );
+        assert_eq!(
+            runs[5].as_ref().unwrap().file.outcome,
+            RunOutcome::Finished(5)
+        );
+        std::fs::remove_file(s.run_file_path(&cs[4]).unwrap()).unwrap();
+        let e = offline.run(&cs, g).unwrap_err().to_string();
+        assert!(
+            e.starts_with("1 of 8 case(s) of study fake have no valid run file: fake 4 ("),
+            "{e}"
+        );
+        assert_eq!(ran.load(Ordering::SeqCst), 0);
+    }
+
+    /// A run file computed elsewhere is checked field by field before it is taken.
+    #[test]
+    fn run_files_from_elsewhere_are_checked_by_field() {
+        let d = TempDir::new("check");
+        let s = study(d.path());
+        let c = Fake { id: 1, x: 0.5 };
+        let file: RunFile<Fake, f64> = s.compute(&c, |c| Ok(c.x)).unwrap();
+        assert_eq!(file.key, key_hex(s.key(&c).unwrap()));
+        assert_eq!(file.outcome, RunOutcome::Finished(0.5));
+        let out = d.path().join("out");
+        std::fs::create_dir_all(&out).unwrap();
+        assert!(write_run_file(&out, &file).unwrap());
+        let good = out.join(format!("{}.json", file.key));
+        let (back, text) = s.check_run_file::<Fake, f64>(&good).unwrap();
+        assert_eq!(back.case, c);
+        assert_eq!(text, std::fs::read_to_string(&good).unwrap());
+        let original = text.clone();
+        let bad = |name: &str, text: &str| -> String {
+            let p = out.join(name);
+            std::fs::write(&p, text).unwrap();
+            let e = s.check_run_file::<Fake, f64>(&p).unwrap_err().to_string();
+            assert!(e.contains(&p.display().to_string()), "{e}");
+            e
+        };
+        let name = format!("{}.json", file.key);
+        let e = bad(&name, &original.replace("\"version\": 1", "\"version\": 3"));
+        assert!(e.contains("`version` is 3, expected 1"), "{e}");
+        let e = bad(
+            &name,
+            &original.replace("\"study\": \"fake\"", "\"study\": \"other\""),
+        );
+        assert!(e.contains("`study` is other, expected fake"), "{e}");
+        let e = bad("0000000000000001.json", &original);
+        assert!(e.contains("`key`") && e.contains("file name"), "{e}");
+        let e = bad(&name, &original.replace("\"id\": 1", "\"id\": 2"));
+        assert!(e.contains("`inputs_ron`"), "{e}");
+        let e = bad(&name, &original[..original.len() - 9]);
+        assert!(e.contains("not a run file of study fake"), "{e}");
+        // A failed case is recorded with its error, and a panic with its message.
+        let failed: RunFile<Fake, f64> = s.compute(&c, |_| panic!("boom")).unwrap();
+        assert_eq!(failed.outcome.error(), Some("panicked: boom"));
     }
 
     /// Cases run in parallel on `jobs` threads, each case inside a one-thread pool.
