@@ -8,7 +8,8 @@
 //! * `cargo xtask stability [--only TEXT]`: the stability matrix ([`gtm_studies::stability`]).
 //! * `cargo xtask sweep aspect-ratio|dip-angle|confining`: parameter sweeps
 //!   ([`gtm_studies::sweep`]).
-//! * `cargo xtask convergence`: error against run time ([`gtm_studies::convergence`]).
+//! * `cargo xtask convergence [--seeds N] [--factors a,b]`: bias against run time over paired
+//!   seeds ([`gtm_studies::convergence`]).
 //! * `cargo xtask calibrate`: the two-stage calibration to the targets file
 //!   ([`gtm_studies::calibrate`]).
 //! * `cargo xtask report`: every study's Markdown summary gathered into `results/REPORT.md`.
@@ -28,7 +29,7 @@ use std::process::Command;
 use gtm_studies::cases::SpecimenSize;
 use gtm_studies::executor::Study;
 use gtm_studies::{
-    calibrate, convergence, output, report, stability, sweep, workspace_relative, workspace_root,
+    calibrate, convergence, report, stability, sweep, workspace_relative, workspace_root,
 };
 
 #[derive(Parser)]
@@ -87,11 +88,19 @@ enum Job {
         #[command(flatten)]
         run: RunOptions,
     },
-    /// Error against run time of the uniaxial and tension tests, and the recommended setting.
+    /// Bias against run time of the uniaxial and tension tests over seeds, and the recommended
+    /// setting.
     Convergence {
         /// Specimen size.
         #[arg(long, value_enum, default_value_t = SpecimenSize::Small)]
         size: SpecimenSize,
+        /// Seeds per level (the same specimens at every level).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+        seeds: u64,
+        /// Only these factors (comma-separated; default all): platen-speed, grip-speed,
+        /// timestep-factor, damping, density-scaling, neighbour-skin, resolution.
+        #[arg(long, value_delimiter = ',')]
+        factors: Vec<String>,
         /// Run the stability matrix instead (`cargo xtask stability`, tiny specimens; `--size` is
         /// not used).
         #[arg(long)]
@@ -256,18 +265,34 @@ fn main() -> Result<()> {
             run,
             ..
         } => run_stability(&run, SpecimenSize::Tiny, None),
-        Job::Convergence { size, run, .. } => {
+        Job::Convergence {
+            size,
+            seeds,
+            factors,
+            run,
+            ..
+        } => {
+            let o = convergence::ConvergenceOptions {
+                size,
+                seeds,
+                factors,
+            };
             let study = run.study(&convergence::study_name(size), convergence::VERSION);
-            let rows = convergence::run(&study, size)?;
+            let t0 = std::time::Instant::now();
+            let rows = convergence::run(&study, &o)?;
             for r in convergence::recommend(&rows) {
                 println!(
-                    "{:<16} recommended: {} (max error {} %)",
+                    "{:<16} recommended: {} ({})",
                     r.level.factor,
                     r.level.shown,
-                    output::num(r.max_error.map(|e| 100.0 * e), 2)
+                    r.verdict.show(convergence::TOLERANCE)
                 );
             }
-            println!("written: {}", study.dir().join("convergence.md").display());
+            println!(
+                "written: {} ({:.0} s)",
+                study.dir().join("convergence.md").display(),
+                t0.elapsed().as_secs_f64()
+            );
             Ok(())
         }
         Job::Calibrate { calibrate: o, run } => {

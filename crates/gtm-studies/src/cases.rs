@@ -79,6 +79,11 @@ pub struct SimOverrides {
     pub density_scaling: bool,
     /// `SimSettings::track_energy` (the energy-balance check).
     pub track_energy: bool,
+    /// The Verlet skin as a multiple of the specimen's mean radius (`None`: the specimen's own,
+    /// 10 % of the mean radius). Left out of the RON text when `None`, so the cases made before
+    /// the field keep their keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin_of_mean_radius: Option<f64>,
 }
 
 impl Default for SimOverrides {
@@ -92,6 +97,7 @@ impl Default for SimOverrides {
             local_damping: 0.7,
             density_scaling: false,
             track_energy: true,
+            skin_of_mean_radius: None,
         }
     }
 }
@@ -437,6 +443,12 @@ pub fn prepared(
     s.track_energy = o.track_energy;
     s.record_cracks = true;
     s.validate("sim")?;
+    if let Some(f) = o.skin_of_mean_radius {
+        let r = &sim.particles.radius;
+        let mean = r.iter().sum::<f64>() / r.len().max(1) as f64;
+        gtm_core::error::require_positive("sim.skin_of_mean_radius", f)?;
+        sim.set_skin(f * mean)?;
+    }
     sim.energy = EnergyLedger::default();
     sim.invalidate();
     Ok(sim)
@@ -591,6 +603,36 @@ mod tests {
         .unwrap();
         assert_eq!(ok.settings.timestep_factor, 1.5);
         assert!(ok.settings.record_cracks && ok.settings.track_energy);
+    }
+
+    /// The skin override: a multiple of the mean radius, refused by name when not positive,
+    /// and absent from the RON text (the key) when not set.
+    #[test]
+    fn the_skin_is_a_multiple_of_the_mean_radius() {
+        let sim = crate::test_util::bonded_block();
+        let r = &sim.particles.radius;
+        let mean = r.iter().sum::<f64>() / r.len() as f64;
+        let o = SimOverrides {
+            skin_of_mean_radius: Some(0.3),
+            ..Default::default()
+        };
+        let s = prepared(&sim, &o).unwrap();
+        assert!((s.skin() - 0.3 * mean).abs() < 1e-18, "{}", s.skin());
+        let e = prepared(
+            &sim,
+            &SimOverrides {
+                skin_of_mean_radius: Some(-1.0),
+                ..o
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("sim.skin_of_mean_radius"), "{e}");
+        let text = ron::to_string(&SimOverrides::default()).unwrap();
+        assert!(!text.contains("skin"), "{text}");
+        assert!(ron::to_string(&o)
+            .unwrap()
+            .contains("skin_of_mean_radius:Some(0.3)"));
     }
 
     /// A whole case on a 6 × 8 mm specimen with `R_min` 0.45 mm (about 150 particles): generation, uniaxial and

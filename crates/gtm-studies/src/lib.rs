@@ -8,6 +8,7 @@
 //!   recommended setting.
 //! * [`calibrate`]: the two-stage calibration of the micro-parameters to a targets file.
 //! * [`report`]: every study's Markdown summary gathered into `results/REPORT.md`.
+//! * [`stats`]: paired statistics over seeds (standard error, Student's t, the verdict).
 //! * [`cases`]: the lab cases the studies run (specimen, settings, test, outcome).
 //! * [`executor`]: the run executor ([`executor::Study`]): results cached by the hash of their
 //!   inputs, one atomic JSON per case, resume, parallel cases.
@@ -22,6 +23,7 @@ pub mod executor;
 pub mod output;
 pub mod report;
 pub mod stability;
+pub mod stats;
 pub mod sweep;
 
 use std::path::{Path, PathBuf};
