@@ -10,6 +10,9 @@
 //!   ([`gtm_studies::sweep`]).
 //! * `cargo xtask convergence [--seeds N] [--factors a,b]`: bias against run time over paired
 //!   seeds ([`gtm_studies::convergence`]).
+//! * `cargo xtask collect DIR`: merge the run files of batch jobs back into their study
+//!   ([`gtm_studies::batch`]); the sweeps and the convergence study write their cases as job
+//!   files with `--emit-jobs DIR`, and `gtm case run FILE` runs one.
 //! * `cargo xtask calibrate`: the two-stage calibration to the targets file
 //!   ([`gtm_studies::calibrate`]).
 //! * `cargo xtask report`: every study's Markdown summary gathered into `results/REPORT.md`.
@@ -29,7 +32,7 @@ use std::process::Command;
 use gtm_studies::cases::SpecimenSize;
 use gtm_studies::executor::Study;
 use gtm_studies::{
-    calibrate, convergence, report, stability, sweep, workspace_relative, workspace_root,
+    batch, calibrate, convergence, report, stability, sweep, workspace_relative, workspace_root,
 };
 
 #[derive(Parser)]
@@ -85,6 +88,10 @@ enum Job {
         /// go to `...-membrane`.
         #[arg(long)]
         membrane: bool,
+        /// Run nothing: write the unfinished cases as job files into DIR, for `gtm case run`
+        /// and `cargo xtask collect DIR` (docs/batch.md).
+        #[arg(long, value_name = "DIR")]
+        emit_jobs: Option<PathBuf>,
         #[command(flatten)]
         run: RunOptions,
     },
@@ -101,6 +108,9 @@ enum Job {
         /// timestep-factor, damping, density-scaling, neighbour-skin, resolution.
         #[arg(long, value_delimiter = ',')]
         factors: Vec<String>,
+        /// Run nothing: write the unfinished cases as job files into DIR (docs/batch.md).
+        #[arg(long, value_name = "DIR", conflicts_with = "stability")]
+        emit_jobs: Option<PathBuf>,
         /// Run the stability matrix instead (`cargo xtask stability`, tiny specimens; `--size` is
         /// not used).
         #[arg(long)]
@@ -115,6 +125,18 @@ enum Job {
         calibrate: CalibrateArgs,
         #[command(flatten)]
         run: RunOptions,
+    },
+    /// Merge the run files of batch jobs (`gtm case run`) back into their study and build its
+    /// summary, running no case.
+    Collect {
+        /// The directory the jobs were emitted into (`--emit-jobs DIR`; holds `study.ron`).
+        dir: PathBuf,
+        /// Directory of the run files, if not DIR (`gtm case run --out`).
+        #[arg(long, value_name = "DIR")]
+        runs_from: Option<PathBuf>,
+        /// Results directory.
+        #[arg(long, default_value_os_t = workspace_root().join("results"))]
+        results: PathBuf,
     },
     /// Gather every study's Markdown summary into `<results>/REPORT.md`.
     Report {
@@ -269,6 +291,7 @@ fn main() -> Result<()> {
             size,
             seeds,
             factors,
+            emit_jobs,
             run,
             ..
         } => {
@@ -278,6 +301,9 @@ fn main() -> Result<()> {
                 factors,
             };
             let study = run.study(&convergence::study_name(size), convergence::VERSION);
+            if let Some(dir) = emit_jobs {
+                return emit(&study, &batch::StudySpec::Convergence(o), &dir);
+            }
             let t0 = std::time::Instant::now();
             let rows = convergence::run(&study, &o)?;
             for r in convergence::recommend(&rows) {
@@ -292,6 +318,20 @@ fn main() -> Result<()> {
                 "written: {} ({:.0} s)",
                 study.dir().join("convergence.md").display(),
                 t0.elapsed().as_secs_f64()
+            );
+            Ok(())
+        }
+        Job::Collect {
+            dir,
+            runs_from,
+            results,
+        } => {
+            let c = batch::collect(&dir, runs_from.as_deref(), &results, true)?;
+            println!(
+                "{}: {} run file(s) collected; written: {}",
+                c.study,
+                c.copied,
+                c.summary.display()
             );
             Ok(())
         }
@@ -336,6 +376,7 @@ fn main() -> Result<()> {
             confining_mpa,
             rock,
             membrane,
+            emit_jobs,
             run,
         } => {
             let mut o = sweep::SweepOptions::new(kind, seeds, size, confining_mpa);
@@ -354,6 +395,9 @@ fn main() -> Result<()> {
                 &sweep::study_name(kind, size, o.rock_file.as_deref(), o.confinement),
                 sweep::VERSION,
             );
+            if let Some(dir) = emit_jobs {
+                return emit(&study, &batch::StudySpec::Sweep(Box::new(o)), &dir);
+            }
             let (rows, failed) = sweep::run(&study, &o)?;
             println!(
                 "{} case(s) finished, {} failed; written: {}",
@@ -367,6 +411,23 @@ fn main() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Write a study's unfinished cases as job files into `dir` and say how to run them.
+fn emit(study: &Study, spec: &batch::StudySpec, dir: &Path) -> Result<()> {
+    let e = batch::emit(study, spec, dir)?;
+    println!(
+        "{}: {} job file(s) written to {} ({} case(s) finished already); run each with \
+         `gtm case run {}/<job>` (the list: {}), then `cargo xtask collect {}`",
+        study.name,
+        e.jobs,
+        dir.display(),
+        e.finished,
+        dir.display(),
+        e.list.display(),
+        dir.display()
+    );
+    Ok(())
 }
 
 fn run_stability(run: &RunOptions, size: SpecimenSize, only: Option<&str>) -> Result<()> {

@@ -1,5 +1,5 @@
 //! `gtm`: the command-line tool. One subcommand per job; the work is done in `gtm-jobs`
-//! (`gtm_jobs::runner`, `gtm_jobs::lab`), this file and `lab.rs` only parse arguments, show progress
+//! (`gtm_jobs::runner`, `gtm_jobs::lab`) and, for `gtm case run`, `gtm_studies::batch`; this file and `lab.rs` only parse arguments, show progress
 //! and print results.
 
 mod flags;
@@ -36,6 +36,11 @@ enum Job {
         /// Continue from DIR/checkpoint.bin if it exists (up to the scene's run.steps)
         #[arg(long)]
         resume: bool,
+    },
+    /// Study cases as batch jobs: `gtm case run FILE` runs one job file written by `cargo xtask ... --emit-jobs DIR`
+    Case {
+        #[command(subcommand)]
+        action: CaseAction,
     },
     /// Check a scene file: parse, validate and build the particles and walls without running
     Check {
@@ -105,6 +110,27 @@ enum Job {
         common: Common,
         #[command(flatten)]
         loading: Loading,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum CaseAction {
+    /// Run the case of one job file and write its run file <key>.json (beside the job file unless --out), for `cargo xtask collect`
+    Run {
+        /// Job file (<key>.ron in a directory written by --emit-jobs)
+        file: PathBuf,
+        /// Directory of the run file (default: the job file's directory)
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Specimen cache directory (shared safely by concurrent jobs: entries are written atomically)
+        #[arg(long, value_name = "DIR", default_value = "runs/cache")]
+        cache: PathBuf,
+        /// Generate the specimen even if it is cached, and do not cache it
+        #[arg(long)]
+        no_cache: bool,
+        /// Threads of the case's simulation; results do not depend on it
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        threads: usize,
     },
 }
 
@@ -209,6 +235,37 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
             println!("wrote {}", out.display());
+            Ok(())
+        }
+        Job::Case {
+            action:
+                CaseAction::Run {
+                    file,
+                    out,
+                    cache,
+                    no_cache,
+                    threads,
+                },
+        } => {
+            anyhow::ensure!(threads >= 1, "--threads must be at least 1 (got {threads})");
+            let cache = (!no_cache).then_some(cache);
+            let r =
+                gtm_studies::batch::run_job_file(&file, out.as_deref(), cache.as_deref(), threads)?;
+            match &r.error {
+                None => println!(
+                    "{}: finished in {:.1} s; wrote {}",
+                    r.label,
+                    r.run_time_s,
+                    r.run_file.display()
+                ),
+                Some(e) => anyhow::bail!(
+                    "{}: the case failed after {:.1} s: {e}; the failure is recorded in {} \
+                     (collected like a finished case)",
+                    r.label,
+                    r.run_time_s,
+                    r.run_file.display()
+                ),
+            }
             Ok(())
         }
         Job::Specimen { shape, common } => lab::specimen(&common, shape),

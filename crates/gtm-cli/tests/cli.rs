@@ -45,6 +45,7 @@ fn help_lists_the_jobs() {
         "tension",
         "brazilian",
         "envelope",
+        "case",
     ] {
         assert!(text.contains(job), "{job}: {text}");
     }
@@ -421,4 +422,83 @@ fn bad_particle_files_and_areas_are_errors_naming_the_place() {
     assert!(err.contains("--stress-area") && err.contains("-2"), "{err}");
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `gtm case run`: a job file of another version or a malformed one is refused naming the file
+/// and the field; a case that fails is recorded in its run file beside the job file and the
+/// command exits non-zero.
+#[test]
+fn case_run_checks_the_job_file_and_records_a_failure() {
+    use gtm_studies::batch::{self, JobCase, JobFile, StudySpec};
+    use gtm_studies::executor::Study;
+    use gtm_studies::sweep::{SweepKind, SweepOptions};
+    let d = temp_dir("case");
+    let spec = StudySpec::Sweep(Box::new(SweepOptions::new(
+        SweepKind::Confining,
+        1,
+        gtm_studies::cases::SpecimenSize::Tiny,
+        vec![],
+    )));
+    let study = Study {
+        verbose: false,
+        ..Study::new(spec.study_name(), spec.version(), &d.join("results"))
+    };
+    let jobs = d.join("jobs");
+    batch::emit(&study, &spec, &jobs).unwrap();
+    let name = std::fs::read_to_string(jobs.join(batch::JOB_LIST))
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    let path = jobs.join(&name);
+    let good = std::fs::read_to_string(&path).unwrap();
+    let run = |p: &std::path::Path| {
+        let o = gtm()
+            .args(["case", "run"])
+            .arg(p)
+            .arg("--no-cache")
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    std::fs::write(
+        &path,
+        good.replace("\n    version: 1,", "\n    version: 9,"),
+    )
+    .unwrap();
+    let e = run(&path);
+    assert!(
+        e.contains(&path.display().to_string()) && e.contains("`version` is 9"),
+        "{e}"
+    );
+    std::fs::write(&path, good.replace("\n    label:", "\n    lable:")).unwrap();
+    let e = run(&path);
+    assert!(
+        e.contains(&name) && e.contains("missing field named `label`"),
+        "{e}"
+    );
+    // A case whose rock is invalid fails at once; its failure is its run file.
+    let mut job: JobFile = ron::from_str(&good).unwrap();
+    let JobCase::Sweep(c) = &mut job.case else {
+        panic!("a sweep case expected")
+    };
+    c.lab.specimen.rock.packing.radius_min = -1.0;
+    job.key = job
+        .case
+        .key(&Study::new(job.study.clone(), job.version, &d))
+        .unwrap();
+    let bad = jobs.join(format!("{}.ron", job.key));
+    std::fs::write(&bad, ron::to_string(&job).unwrap()).unwrap();
+    let e = run(&bad);
+    assert!(
+        e.contains("the case failed") && e.contains("radius_min"),
+        "{e}"
+    );
+    let record = std::fs::read_to_string(jobs.join(format!("{}.json", job.key))).unwrap();
+    assert!(
+        record.contains("\"Failed\"") && record.contains("radius_min"),
+        "{record}"
+    );
 }

@@ -8,6 +8,8 @@
 //!   recommended setting.
 //! * [`calibrate`]: the two-stage calibration of the micro-parameters to a targets file.
 //! * [`report`]: every study's Markdown summary gathered into `results/REPORT.md`.
+//! * [`batch`]: a study's cases as job files for a batch system (`--emit-jobs`,
+//!   `gtm case run`, `cargo xtask collect`).
 //! * [`stats`]: paired statistics over seeds (standard error, Student's t, the verdict).
 //! * [`cases`]: the lab cases the studies run (specimen, settings, test, outcome).
 //! * [`executor`]: the run executor ([`executor::Study`]): results cached by the hash of their
@@ -16,6 +18,7 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod calibrate;
 pub mod cases;
 pub mod convergence;

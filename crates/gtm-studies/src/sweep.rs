@@ -76,8 +76,8 @@ impl SweepKind {
     }
 }
 
-/// What to sweep.
-#[derive(Debug, Clone, PartialEq)]
+/// What to sweep (serialisable: the manifest of a batch run holds it, [`crate::batch`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepOptions {
     /// The sweep.
     pub kind: SweepKind,
