@@ -524,6 +524,51 @@ mod tests {
         assert!(e.contains("`study` is sweep-confining-tiny"), "{e}");
     }
 
+    /// Every sweep and the convergence study emit one job per case, and emit again only the
+    /// cases without a finished run file.
+    #[test]
+    fn every_sweep_and_the_convergence_study_emit_their_cases() {
+        let d = TempDir::new("emit-all");
+        let specs = [
+            (SweepKind::AspectRatio, 3),
+            (SweepKind::DipAngle, 7),
+            (SweepKind::Confining, 3),
+        ]
+        .map(|(k, n)| {
+            let o = SweepOptions::new(k, 1, SpecimenSize::Tiny, vec![5.0, 10.0]);
+            (StudySpec::Sweep(Box::new(o)), n)
+        });
+        let conv = StudySpec::Convergence(ConvergenceOptions {
+            size: SpecimenSize::Tiny,
+            seeds: 2,
+            factors: vec!["damping".into()],
+        });
+        for (k, (spec, n)) in specs.into_iter().chain([(conv, 16)]).enumerate() {
+            let study = Study {
+                verbose: false,
+                ..Study::new(spec.study_name(), spec.version(), d.path())
+            };
+            let dir = d.path().join(format!("jobs{k}"));
+            let e = emit(&study, &spec, &dir).unwrap();
+            assert_eq!((e.jobs, e.finished), (n, 0), "{}", study.name);
+            // A failed case is emitted again.
+            if let JobCase::Sweep(c) = &spec.cases().unwrap()[0] {
+                let f = study
+                    .compute(c, |_| -> Result<LabOutcome> { bail!("x") })
+                    .unwrap();
+                std::fs::create_dir_all(study.runs_dir()).unwrap();
+                write_run_file(&study.runs_dir(), &f).unwrap();
+                assert!(study.load_any::<SweepCase, LabOutcome>(c).is_some());
+            }
+            let again = emit(&study, &spec, &dir).unwrap();
+            assert_eq!(
+                (again.jobs, again.finished),
+                (n, 0),
+                "a failed case is emitted again"
+            );
+        }
+    }
+
     /// Bad job files: each error names the file and the field.
     #[test]
     fn bad_job_files_name_the_file_and_the_field() {

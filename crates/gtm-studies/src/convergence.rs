@@ -653,11 +653,14 @@ fn write_outputs(
             }
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             let name = match *key {
+                "ucs" => "UCS",
+                "e" => "E",
                 "nu" => "ν",
+                "ts" => "TS",
                 "ci" => "σci",
                 "cd" => "σcd",
-                "ts_cracks" => "cracks (TS)",
-                other => other,
+                "cracks" => "cracks (UCS)",
+                _ => "cracks (TS)",
             };
             p = p.with(
                 Series::new(
