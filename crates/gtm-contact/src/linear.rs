@@ -76,8 +76,7 @@ impl LinearParams {
 
     /// Deformability method for a ball–ball contact: `kn = π min(R1,R2)² E*/(R1 + R2)`, `ks = kn/κ*`.
     pub fn ball_ball(m: &ContactMaterial, r1: Real, r2: Real, m1: Real, m2: Real) -> Self {
-        let r = r1.min(r2);
-        let kn = PI * r * r * m.effective_modulus / (r1 + r2);
+        let kn = ball_ball_normal_stiffness(m.effective_modulus, r1, r2);
         Self::new(
             kn,
             kn / m.stiffness_ratio,
@@ -90,7 +89,7 @@ impl LinearParams {
 
     /// Deformability method for a ball–wall contact: `kn = π R² E*/R = π R E*`, `ks = kn/κ*`.
     pub fn ball_wall(m: &ContactMaterial, r: Real, mass: Real) -> Self {
-        let kn = PI * r * m.effective_modulus;
+        let kn = ball_wall_normal_stiffness(m.effective_modulus, r);
         Self::new(
             kn,
             kn / m.stiffness_ratio,
@@ -100,6 +99,20 @@ impl LinearParams {
             mass,
         )
     }
+}
+
+/// Normal stiffness of a ball–ball contact by the deformability method,
+/// `kn = π min(R1, R2)² E*/(R1 + R2)` \[N/m\].
+#[inline]
+pub fn ball_ball_normal_stiffness(effective_modulus: Real, r1: Real, r2: Real) -> Real {
+    let r = r1.min(r2);
+    PI * r * r * effective_modulus / (r1 + r2)
+}
+
+/// Normal stiffness of a ball–wall contact by the deformability method, `kn = π R E*` \[N/m\].
+#[inline]
+pub fn ball_wall_normal_stiffness(effective_modulus: Real, r: Real) -> Real {
+    PI * r * effective_modulus
 }
 
 /// State of a linear contact.

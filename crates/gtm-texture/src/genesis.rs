@@ -88,7 +88,7 @@
 //! Deterministic from the seed: the random numbers come from `rng_stream(seed, 1)`, the
 //! frictionless solver is sequential, and the engine is bit-identical for any thread count.
 
-use crate::relax::{frictionless_wall_material, wall_gap, Frictionless};
+use crate::relax::{frictionless_wall_material, Frictionless};
 use crate::rock::{ParticleRule, Rock};
 use gtm_core::material::{ContactMaterial, Material};
 use gtm_core::particles::ParticleStore;
@@ -551,7 +551,7 @@ fn enlarge_floaters(sim: &mut Frictionless, cap: Real, overlap: Real, rmax: Real
     let mut new_r = Vec::new();
     for i in (0..sim.len()).filter(|&i| is_f[i]) {
         let mut d = std::mem::take(&mut near[i]);
-        d.extend(sim.walls.iter().map(|w| wall_gap(&w.shape, pos[i])));
+        d.extend(sim.walls.iter().map(|w| w.shape.gap(pos[i], 0.0)));
         d.sort_by(Real::total_cmp);
         let d4 = d.get(3).copied().unwrap_or(Real::INFINITY);
         let d3 = d.get(2).copied().unwrap_or(Real::INFINITY);

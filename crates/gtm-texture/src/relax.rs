@@ -21,6 +21,7 @@
 //! `max_i (|x_i − x_i^b| + max(0, R_i − R_i^b)) > skin / 2` (`b`: the last build), so a radius
 //! update of the servo does not force a rebuild. Sequential and deterministic.
 
+use gtm_contact::linear::{ball_ball_normal_stiffness, ball_wall_normal_stiffness};
 use gtm_core::material::ContactMaterial;
 use gtm_core::{GtmError, Real, Result, Vec3};
 use gtm_geom::neighbour::{BroadPhaseKind, NeighbourList};
@@ -243,7 +244,7 @@ impl Frictionless {
         }
         for near in &self.near_wall {
             for &i in near {
-                k[i as usize] += PI * r[i as usize] * e;
+                k[i as usize] += ball_wall_normal_stiffness(e, r[i as usize]);
             }
         }
         for i in 0..self.len() {
@@ -271,7 +272,7 @@ impl Frictionless {
                 .iter()
                 .map(|w| {
                     (0..p.len() as u32)
-                        .filter(|&i| wall_gap(&w.shape, p[i as usize]) - r[i as usize] < skin)
+                        .filter(|&i| w.shape.gap(p[i as usize], r[i as usize]) < skin)
                         .collect()
                 })
                 .collect();
@@ -353,9 +354,9 @@ impl Frictionless {
             let mut sum = 0.0;
             for &i in near {
                 let i = i as usize;
-                let overlap = r[i] - wall_gap(&w.shape, p[i]);
+                let overlap = -w.shape.gap(p[i], r[i]);
                 if overlap > 0.0 {
-                    let f = PI * r[i] * e * overlap;
+                    let f = ball_wall_normal_stiffness(e, r[i]) * overlap;
                     force[i] += wall_normal(&w.shape, p[i]) * f;
                     counts[i] += 1;
                     sum += f;
@@ -370,22 +371,10 @@ impl Frictionless {
     }
 }
 
-/// Normal stiffness of a ball–ball contact, `kn = π min(R_i, R_j)² E* / (R_i + R_j)` \[N/m\]
-/// (the engine's deformability rule, [`gtm_contact::linear::LinearParams::ball_ball`]).
+/// Normal stiffness of a ball–ball contact, `kn = π min(R_i, R_j)² E* / (R_i + R_j)` \[N/m\]:
+/// the engine's deformability rule ([`ball_ball_normal_stiffness`]).
 pub fn pair_stiffness(modulus: Real, ri: Real, rj: Real) -> Real {
-    let r = ri.min(rj);
-    PI * r * r * modulus / (ri + rj)
-}
-
-/// Distance from the centre `x` to the wall's surface, positive on the inside \[m\].
-pub fn wall_gap(shape: &WallShape, x: Vec3) -> Real {
-    match *shape {
-        WallShape::Plane { point, normal } => (x - point).dot(normal),
-        WallShape::CylinderInside { base, axis, radius } => {
-            let d = x - base;
-            radius - (d - axis * d.dot(axis)).length()
-        }
-    }
+    ball_ball_normal_stiffness(modulus, ri, rj)
 }
 
 /// Unit normal of the wall at `x`, pointing into the vessel (the direction of the force the
