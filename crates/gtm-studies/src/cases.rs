@@ -293,6 +293,18 @@ pub struct Health {
     /// Largest particle displacement over the test, relative to the specimen height.
     #[serde(with = "crate::output::nan_as_null")]
     pub max_displacement_rel: f64,
+    /// Largest displacement over the test of a particle that still has an active contact at the
+    /// end, relative to the specimen height (`None` in run files written before it was kept).
+    #[serde(default)]
+    pub max_displacement_in_contact_rel: Option<f64>,
+    /// Particles that moved more than one specimen height and have no active contact at the end:
+    /// fragments thrown off the specimen (`0` in run files written before it was kept).
+    #[serde(default)]
+    pub ejected: u32,
+    /// The largest kinetic energy `m v²/2 + I ω²/2` \[J\] of an ejected particle at the end (0
+    /// with none).
+    #[serde(default)]
+    pub ejected_max_kinetic_j: f64,
     /// Largest particle speed at the end \[m/s\].
     #[serde(with = "crate::output::nan_as_null")]
     pub max_speed_m_s: f64,
@@ -323,18 +335,36 @@ impl Health {
             && p.omega.iter().all(|x| x.is_finite())
             && p.force.iter().all(|x| x.is_finite())
             && p.torque.iter().all(|x| x.is_finite());
-        let max_disp = p
+        let fold_max = |m: f64, d: f64| {
+            if d.is_finite() {
+                m.max(d)
+            } else {
+                f64::INFINITY
+            }
+        };
+        let disp: Vec<f64> = p
             .pos
             .iter()
             .zip(initial)
             .map(|(a, b)| (*a - *b).length())
-            .fold(0.0, |m: f64, d| {
-                if d.is_finite() {
-                    m.max(d)
-                } else {
-                    f64::INFINITY
-                }
-            });
+            .collect();
+        let max_disp = disp.iter().copied().fold(0.0, fold_max);
+        let contacts = sim.contact_counts();
+        let max_disp_in_contact = disp
+            .iter()
+            .zip(&contacts)
+            .filter(|(_, &c)| c > 0)
+            .map(|(&d, _)| d)
+            .fold(0.0, fold_max);
+        let (mut ejected, mut ejected_max_kinetic_j) = (0u32, 0.0f64);
+        for (i, (&d, &c)) in disp.iter().zip(&contacts).enumerate() {
+            if c == 0 && d > height {
+                ejected += 1;
+                let k = 0.5 * p.mass[i] * p.vel[i].length_squared()
+                    + 0.5 * p.inertia[i] * p.omega[i].length_squared();
+                ejected_max_kinetic_j = fold_max(ejected_max_kinetic_j, k);
+            }
+        }
         let max_speed = p.vel.iter().map(|v| v.length()).fold(0.0, |m: f64, v| {
             if v.is_finite() {
                 m.max(v)
@@ -354,6 +384,9 @@ impl Health {
             balance_error_j: tracked.then(|| e.balance_error()),
             energy_scale_j: tracked.then_some(scale),
             max_displacement_rel: max_disp / height,
+            max_displacement_in_contact_rel: Some(max_disp_in_contact / height),
+            ejected,
+            ejected_max_kinetic_j,
             max_speed_m_s: max_speed,
             steps,
             dt_s: sim.dt,

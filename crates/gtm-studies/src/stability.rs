@@ -23,7 +23,9 @@
 //! * **stable**: the test ran to its end, every position/velocity/force is finite, the energy
 //!   balance closed (`|H − H0 + D − W| ≤` [`ENERGY_TOLERANCE`] `· max(|W|, D, |H − H0|)`, 1e-4;
 //!   `friction-100`: [`HIGH_FRICTION_ENERGY_TOLERANCE`]; see the constants for why), no
-//!   particle moved more than a specimen height, the peak stress is finite and positive, and
+//!   particle still in contact moved more than a specimen height (one with no contact left is a
+//!   fragment thrown off at failure, reported, and allowed when its kinetic energy is within the
+//!   work), the peak stress is finite and positive, and
 //!   (time-step cases) the peak is within [`REFERENCE_TOLERANCE`] of the factor-0.5 baseline;
 //! * **error**: the run stopped with an error (printed);
 //! * **FAILED**: a NaN, an open energy balance, a blow-up or an implausible result.
@@ -43,7 +45,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Version of this study's code (part of every key).
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Largest relative energy-balance error of a stable run.
 ///
 /// Since a break books its exact energy drop (docs/energy.md, "A break") the ledger
@@ -215,15 +217,43 @@ pub fn classify(
             );
         }
     }
-    if h.max_displacement_rel.is_nan() || h.max_displacement_rel > 1.0 {
+    // A particle still in contact that moved more than the specimen is a blow-up; one that moved
+    // as far with no contact left is a fragment thrown off by the release of strain energy at
+    // failure, physical when its kinetic energy is paid for by the work (the balance closed above).
+    let in_contact = h
+        .max_displacement_in_contact_rel
+        .unwrap_or(h.max_displacement_rel);
+    if in_contact.is_nan() || in_contact > 1.0 {
         return (
             Verdict::Failed,
-            format!(
-                "blow-up: a particle moved {:.2} specimen heights",
-                h.max_displacement_rel
-            ),
+            format!("blow-up: a particle in contact moved {in_contact:.2} specimen heights"),
         );
     }
+    let thrown_off = if h.ejected > 0 {
+        let paid = match h.energy_scale_j {
+            Some(s) if h.ejected_max_kinetic_j.is_finite() => h.ejected_max_kinetic_j <= s,
+            _ => false,
+        };
+        if !paid {
+            return (
+                Verdict::Failed,
+                format!(
+                    "blow-up: {} particle(s) without contacts moved up to {:.2} specimen heights \
+                     with a kinetic energy of {:.3e} J that the work does not pay for",
+                    h.ejected, h.max_displacement_rel, h.ejected_max_kinetic_j
+                ),
+            );
+        }
+        format!(
+            ", {} particle(s) thrown off (up to {:.2} specimen heights, no contact left, kinetic \
+             energy at most {:.1e} of the work)",
+            h.ejected,
+            h.max_displacement_rel,
+            h.ejected_max_kinetic_j / h.energy_scale_j.unwrap_or(f64::NAN)
+        )
+    } else {
+        String::new()
+    };
     let peak = rep.peak_stress_mpa;
     if !(peak.is_finite() && peak > 0.0) {
         return (
@@ -255,6 +285,7 @@ pub fn classify(
     if let Some(r) = h.relative_balance_error() {
         why.push_str(&format!(", energy balance {r:.1e}"));
     }
+    why.push_str(&thrown_off);
     (Verdict::Stable, why)
 }
 
@@ -650,7 +681,9 @@ fn write_matrix(dir: &Path, size: SpecimenSize, rows: &[MatrixRow]) -> Result<()
          ({} size), energy ledger on. A case is **stable** when it ran to its end with every \
          state finite, the energy balance closed to {ENERGY_TOLERANCE:.0e} of the work and \
          dissipation ({HIGH_FRICTION_ENERGY_TOLERANCE:.0e} for `friction-100`: contacts that \
-         separate drop a shear energy of up to (μ F_n)²/2k_s unbooked), no particle moving more than a specimen height and a finite positive \
+         separate drop a shear energy of up to (μ F_n)²/2k_s unbooked), no particle still in contact moving more than a specimen height (a fragment \
+         thrown off with no contact left is reported, and allowed when its kinetic energy is \
+         within the work) and a finite positive \
          peak (time-step cases: within {:.0} % of the baseline's peak); **error** when it \
          stopped with an error (the message is shown); **FAILED** otherwise.\n\n\
          {n_ok} of {} cases as expected, {n_failed} FAILED.\n\n",
@@ -841,6 +874,9 @@ mod tests {
             balance_error_j: Some(1e-6),
             energy_scale_j: Some(1.0),
             max_displacement_rel: 0.01,
+            max_displacement_in_contact_rel: Some(0.01),
+            ejected: 0,
+            ejected_max_kinetic_j: 0.0,
             max_speed_m_s: 0.1,
             steps: 100,
             dt_s: 1e-8,
@@ -872,11 +908,33 @@ mod tests {
             (
                 Health {
                     max_displacement_rel: 3.0,
+                    max_displacement_in_contact_rel: Some(3.0),
                     ..good
                 },
                 50.0,
                 None,
                 "blow-up",
+            ),
+            (
+                Health {
+                    max_displacement_rel: 3.0,
+                    max_displacement_in_contact_rel: None,
+                    ..good
+                },
+                50.0,
+                None,
+                "blow-up",
+            ),
+            (
+                Health {
+                    max_displacement_rel: 3.0,
+                    ejected: 1,
+                    ejected_max_kinetic_j: 2.0,
+                    ..good
+                },
+                50.0,
+                None,
+                "does not pay",
             ),
             (good, f64::NAN, None, "implausible"),
             (good, 20.0, Some(50.0), "silently wrong"),
@@ -886,5 +944,28 @@ mod tests {
             assert_eq!(v, Verdict::Failed, "{what}: {why}");
             assert!(why.contains(what), "{what}: {why}");
         }
+    }
+
+    /// A fragment thrown off with no contact left, its kinetic energy paid for by the work, is not
+    /// a blow-up; the verdict says it was thrown off.
+    #[test]
+    fn a_fragment_thrown_off_is_stable_and_reported() {
+        let h = Health {
+            finite: true,
+            balance_error_j: Some(1e-6),
+            energy_scale_j: Some(1.0),
+            max_displacement_rel: 1.3,
+            max_displacement_in_contact_rel: Some(0.2),
+            ejected: 1,
+            ejected_max_kinetic_j: 1e-3,
+            max_speed_m_s: 5.0,
+            steps: 100,
+            dt_s: 1e-8,
+            dt_critical_s: 2e-8,
+        };
+        let (v, why) = classify(&outcome(h, 50.0), None, ENERGY_TOLERANCE);
+        assert_eq!(v, Verdict::Stable, "{why}");
+        assert!(why.contains("1 particle(s) thrown off"), "{why}");
+        assert!(why.contains("1.30 specimen heights"), "{why}");
     }
 }
