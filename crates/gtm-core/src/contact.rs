@@ -177,7 +177,7 @@ pub fn small_angle_sin_cos(phi: Real) -> (Real, Real) {
 }
 
 /// Geometry of a contact at the current step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ContactGeometry {
     /// Contact gap `g_c` \[m\], negative when the pieces overlap.
     pub gap: Real,

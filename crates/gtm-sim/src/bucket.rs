@@ -7,7 +7,7 @@
 
 use gtm_core::contact::{
     relative_motion_on_normal, BreakEvent, ContactFrame, ContactGeometry, ContactLaw,
-    PieceKinematics, StoredFrame,
+    PieceKinematics, RelativeMotion, StoredFrame,
 };
 use gtm_core::particles::ParticleStore;
 use gtm_core::{Real, Vec3};
@@ -310,9 +310,76 @@ impl PieceSource for BallsAndWalls<'_> {
 /// nothing (the break vectors stay empty unless something breaks).
 pub(crate) type ChunkSums = Vec<(BucketSums, Vec<TaggedBreak>)>;
 
+/// Contacts of a bonded bucket whose geometry is evaluated together before their laws run
+/// ([`force_pass`]).
+const BATCH: usize = 16;
+
+/// What the geometry phases of a bonded batch hand to its law phase.
+#[derive(Clone, Copy, Default)]
+struct Prepared {
+    geometry: ContactGeometry,
+    motion: RelativeMotion,
+    a1: Real,
+    a2: Real,
+}
+
+/// The law of one contact whose geometry and relative motion are known, and its output: the
+/// break events (tagged with the contact), the output the gather reads, and the sums.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn run_law<L: ContactLaw>(
+    idx: usize,
+    params: &L::Params,
+    state: &mut L::State,
+    g: &ContactGeometry,
+    kin: &RelativeMotion,
+    a1: Real,
+    a2: Real,
+    dt: Real,
+    track_energy: bool,
+    out: &mut ContactOut,
+    events: &mut Vec<BreakEvent>,
+    tagged: &mut Vec<TaggedBreak>,
+    sums: &mut BucketSums,
+) {
+    let lo = L::force(params, g, kin, dt, state, events);
+    for ev in events.drain(..) {
+        tagged.push(TaggedBreak {
+            contact: idx,
+            point: g.point,
+            frame: g.frame,
+            event: ev,
+        });
+    }
+    let f = lo.force;
+    let nf = g.frame.n.cross(f);
+    *out = ContactOut {
+        force: f,
+        torque1: -(nf * a1) - lo.moment,
+        torque2: lo.moment - nf * a2,
+        active: lo.active,
+    };
+    sums.slip += lo.slip_work;
+    sums.dashpot += lo.dashpot_work;
+    sums.bond_break += lo.break_work;
+    if lo.active {
+        sums.active += 1;
+    }
+    if track_energy {
+        sums.strain += L::strain_energy(params, state);
+    }
+}
+
 /// The force pass over one bucket. `ALWAYS`: run the law even when the pieces are apart (bonded
 /// laws); otherwise a contact with positive gap is reset and skipped (frictional contacts).
 /// Returns the sums; break events are appended to `breaks` in contact order.
+///
+/// A bonded bucket runs in batches of [`BATCH`] contacts, each in three loops: the gaps and
+/// normals of the batch, then the kinematics, the carried frames and the relative motions, then
+/// the laws. Each contact's arithmetic is exactly that of one loop over everything (the results
+/// are bit for bit the same); the split only shortens the dependency chain of a loop body (a
+/// square root and divisions, then the frame's normalisation, then the law), so that the
+/// processor overlaps the chains of neighbouring contacts instead of waiting on each.
 pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
     b: &mut Bucket<L>,
     src: &S,
@@ -338,15 +405,68 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
             let pairs = &b.pairs[base..base + len];
             let params = &b.params[base..base + len];
             let (frame, out) = (&mut frame[..len], &mut out[..len]);
+            if ALWAYS {
+                let mut gn = [(0.0, Vec3::ZERO); BATCH];
+                let mut prep = [Prepared::default(); BATCH];
+                let mut k0 = 0;
+                while k0 < len {
+                    let m = BATCH.min(len - k0);
+                    let (pairs, frame) = (&pairs[k0..k0 + m], &mut frame[k0..k0 + m]);
+                    let (gn, prep) = (&mut gn[..m], &mut prep[..m]);
+                    for q in 0..m {
+                        gn[q] = src.gap_normal(pairs[q]);
+                    }
+                    for q in 0..m {
+                        let (gap, n) = gn[q];
+                        let pk = src.kinematics(pairs[q], gap, n);
+                        let fr = frame[q].carried(n, pk.spin * dt);
+                        frame[q] = fr.into();
+                        prep[q] = Prepared {
+                            geometry: ContactGeometry {
+                                gap,
+                                point: pk.xc,
+                                frame: fr,
+                            },
+                            motion: relative_motion_on_normal(
+                                &fr, pk.a1, pk.a2, &pk.p1, &pk.p2, dt,
+                            ),
+                            a1: pk.a1,
+                            a2: pk.a2,
+                        };
+                    }
+                    let (params, state, out) = (
+                        &params[k0..k0 + m],
+                        &mut state[k0..k0 + m],
+                        &mut out[k0..k0 + m],
+                    );
+                    for q in 0..m {
+                        let p = &prep[q];
+                        run_law::<L>(
+                            base + k0 + q,
+                            &params[q],
+                            &mut state[q],
+                            &p.geometry,
+                            &p.motion,
+                            p.a1,
+                            p.a2,
+                            dt,
+                            track_energy,
+                            &mut out[q],
+                            &mut events,
+                            &mut tagged,
+                            &mut sums,
+                        );
+                    }
+                    k0 += m;
+                }
+                return (sums, tagged);
+            }
             for k in 0..len {
                 let idx = base + k;
                 let pair = pairs[k];
-                let touching = if ALWAYS {
-                    Some(src.gap_normal(pair))
-                } else {
-                    src.gap_normal_unless_apart(pair)
-                        .filter(|&(gap, _)| gap <= 0.0 || gap.is_nan())
-                };
+                let touching = src
+                    .gap_normal_unless_apart(pair)
+                    .filter(|&(gap, _)| gap <= 0.0 || gap.is_nan());
                 let Some((gap, n)) = touching else {
                     // Apart: a frictional contact carries nothing and forgets its history (the
                     // state and output are written only when they are not already reset, so
@@ -360,10 +480,9 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                     continue;
                 };
                 let pk = src.kinematics(pair, gap, n);
-                let xc = pk.xc;
                 let params = &params[k];
                 let stored = &mut frame[k];
-                let fr = if !ALWAYS && !L::is_bonded(params, &state[k]) && stored.n.dot(n) < 0.5 {
+                let fr = if !L::is_bonded(params, &state[k]) && stored.n.dot(n) < 0.5 {
                     // Fresh frame for a (re)activated frictional contact.
                     ContactFrame::from_normal(n)
                 } else {
@@ -372,36 +491,25 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                 *stored = fr.into();
                 let g = ContactGeometry {
                     gap,
-                    point: xc,
+                    point: pk.xc,
                     frame: fr,
                 };
                 let kin = relative_motion_on_normal(&fr, pk.a1, pk.a2, &pk.p1, &pk.p2, dt);
-                let lo = L::force(params, &g, &kin, dt, &mut state[k], &mut events);
-                for ev in events.drain(..) {
-                    tagged.push(TaggedBreak {
-                        contact: idx,
-                        point: xc,
-                        frame: fr,
-                        event: ev,
-                    });
-                }
-                let f = lo.force;
-                let nf = n.cross(f);
-                out[k] = ContactOut {
-                    force: f,
-                    torque1: -(nf * pk.a1) - lo.moment,
-                    torque2: lo.moment - nf * pk.a2,
-                    active: lo.active,
-                };
-                sums.slip += lo.slip_work;
-                sums.dashpot += lo.dashpot_work;
-                sums.bond_break += lo.break_work;
-                if lo.active {
-                    sums.active += 1;
-                }
-                if track_energy {
-                    sums.strain += L::strain_energy(params, &state[k]);
-                }
+                run_law::<L>(
+                    idx,
+                    params,
+                    &mut state[k],
+                    &g,
+                    &kin,
+                    pk.a1,
+                    pk.a2,
+                    dt,
+                    track_energy,
+                    &mut out[k],
+                    &mut events,
+                    &mut tagged,
+                    &mut sums,
+                );
             }
             (sums, tagged)
         })
