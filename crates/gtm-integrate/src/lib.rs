@@ -61,16 +61,14 @@ pub struct MotionSettings {
 }
 
 /// Local damping of one degree of freedom: `F^d = −α |F| sign(v)` (docs/physics.md §4), with `v` the
-/// latest available velocity `v^{n−½}`; `sign(0) = 0`.
+/// latest available velocity `v^{n−½}`; `sign(0) = 0` (and 0 for a NaN velocity).
+///
+/// Without branches: the sign of a velocity component follows no pattern a processor could
+/// predict. `(α |F|)·(∓1)` is `∓α |F|` exactly, and `(α |F|)·0 = +0` for a finite force.
 #[inline]
 pub fn local_damping(force: Real, velocity: Real, alpha: Real) -> Real {
-    if velocity > 0.0 {
-        -alpha * force.abs()
-    } else if velocity < 0.0 {
-        alpha * force.abs()
-    } else {
-        0.0
-    }
+    let minus_sign = ((velocity < 0.0) as i32 - (velocity > 0.0) as i32) as Real;
+    alpha * force.abs() * minus_sign
 }
 
 #[inline]
@@ -295,6 +293,38 @@ mod tests {
         assert_eq!(local_damping(10.0, 1.0, 0.7), -7.0);
         assert_eq!(local_damping(-10.0, -1.0, 0.7), 7.0);
         assert_eq!(local_damping(10.0, 0.0, 0.7), 0.0);
+    }
+
+    /// The branch-free form gives the branching formula `−α|F|` for `v > 0`, `+α|F|` for `v < 0`
+    /// and `+0` otherwise, bit for bit.
+    #[test]
+    fn damping_is_the_branching_formula_bit_for_bit() {
+        let reference = |f: Real, v: Real, a: Real| {
+            if v > 0.0 {
+                -a * f.abs()
+            } else if v < 0.0 {
+                a * f.abs()
+            } else {
+                0.0
+            }
+        };
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        for _ in 0..10_000 {
+            let (f, v, a) = (next() * 1e3, next(), next() + 0.5);
+            assert_eq!(
+                local_damping(f, v, a).to_bits(),
+                reference(f, v, a).to_bits()
+            );
+        }
+        for v in [0.0, -0.0, Real::NAN] {
+            assert_eq!(local_damping(-3.0, v, 0.7).to_bits(), 0.0f64.to_bits());
+        }
     }
 
     #[test]

@@ -22,10 +22,11 @@ use serde::{Deserialize, Serialize};
 pub struct ContactOut {
     /// Force on piece 2 \[N\] (piece 1 receives the opposite).
     pub force: Vec3,
-    /// Moment on piece 1 about its centre \[N m\]: `(x_c − x1) × (−F) − M = −a1 n × F − M`.
-    pub torque1: Vec3,
-    /// Moment on piece 2 about its centre \[N m\]: `(x_c − x2) × F + M = −a2 n × F + M`.
-    pub torque2: Vec3,
+    /// Moments about the pieces' centres \[N m\]: `torque[0]` on piece 1,
+    /// `(x_c − x1) × (−F) − M = −a1 n × F − M`, and `torque[1]` on piece 2,
+    /// `(x_c − x2) × F + M = −a2 n × F + M` (an array, so that the gather picks a side by index
+    /// rather than by a branch).
+    pub torque: [Vec3; 2],
     /// Whether the contact carried load this step.
     pub active: bool,
 }
@@ -355,8 +356,7 @@ fn run_law<L: ContactLaw>(
     let nf = g.frame.n.cross(f);
     *out = ContactOut {
         force: f,
-        torque1: -(nf * a1) - lo.moment,
-        torque2: lo.moment - nf * a2,
+        torque: [-(nf * a1) - lo.moment, lo.moment - nf * a2],
         active: lo.active,
     };
     sums.slip += lo.slip_work;

@@ -247,6 +247,10 @@ impl Simulation {
     }
 }
 
+/// Sign of a contact's force on the particle of a gather entry: piece 1 (`e & 1 == 0`) receives
+/// `−F`, piece 2 `+F`.
+const FORCE_SIGN: [Real; 2] = [-1.0, 1.0];
+
 /// Per-particle gather: `F_i = Σ ±F_c`, `T_i = Σ T_c,side` over the particle's contacts in
 /// ascending contact order. Race-free and independent of the thread count.
 pub(super) fn gather(
@@ -267,14 +271,13 @@ pub(super) fn gather(
                 let mut fs = Vec3::ZERO;
                 let mut ts = Vec3::ZERO;
                 for &e in &entries[offsets[i] as usize..offsets[i + 1] as usize] {
+                    // The side is picked by index, not by a branch: which side a particle is on
+                    // follows no pattern the processor could predict. `fs + F·(−1)` is `fs − F`
+                    // exactly, so the sums are those of the branching form bit for bit.
                     let o = &out[(e >> 1) as usize];
-                    if e & 1 == 1 {
-                        fs += o.force;
-                        ts += o.torque2;
-                    } else {
-                        fs -= o.force;
-                        ts += o.torque1;
-                    }
+                    let side = (e & 1) as usize;
+                    fs += o.force * FORCE_SIGN[side];
+                    ts += o.torque[side];
                 }
                 f[k] = fs;
                 t[k] = ts;
