@@ -295,7 +295,7 @@ fn bucket_path_matches<L: ContactLaw>(
         );
         let t2 = (xc - sim.particles.pos[1] + sim.particles.vel[1] * sim.dt).cross(direct.force)
             + direct.moment;
-        assert!((o.torque2 - t2).length() <= 1e-9 * t2.length().max(1e-30));
+        assert!((o.torque[1] - t2).length() <= 1e-9 * t2.length().max(1e-30));
     }
 }
 
