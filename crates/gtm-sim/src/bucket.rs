@@ -324,6 +324,24 @@ struct Prepared {
     a2: Real,
 }
 
+impl Prepared {
+    /// The geometry of a contact with gap `gap`, pair kinematics `pk` and frame `fr` (already
+    /// carried onto the new normal), and the relative motion on that frame over `dt`.
+    #[inline(always)]
+    fn new(gap: Real, pk: &PairKinematics, fr: ContactFrame, dt: Real) -> Self {
+        Prepared {
+            geometry: ContactGeometry {
+                gap,
+                point: pk.xc,
+                frame: fr,
+            },
+            motion: relative_motion_on_normal(&fr, pk.a1, pk.a2, &pk.p1, &pk.p2, dt),
+            a1: pk.a1,
+            a2: pk.a2,
+        }
+    }
+}
+
 /// The law of one contact whose geometry and relative motion are known, and its output: the
 /// break events (tagged with the contact), the output the gather reads, and the sums.
 #[allow(clippy::too_many_arguments)]
@@ -332,10 +350,7 @@ fn run_law<L: ContactLaw>(
     idx: usize,
     params: &L::Params,
     state: &mut L::State,
-    g: &ContactGeometry,
-    kin: &RelativeMotion,
-    a1: Real,
-    a2: Real,
+    prep: &Prepared,
     dt: Real,
     track_energy: bool,
     out: &mut ContactOut,
@@ -343,6 +358,12 @@ fn run_law<L: ContactLaw>(
     tagged: &mut Vec<TaggedBreak>,
     sums: &mut BucketSums,
 ) {
+    let Prepared {
+        geometry: ref g,
+        motion: ref kin,
+        a1,
+        a2,
+    } = *prep;
     let lo = L::force(params, g, kin, dt, state, events);
     for ev in events.drain(..) {
         tagged.push(TaggedBreak {
@@ -421,18 +442,7 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                         let pk = src.kinematics(pairs[q], gap, n);
                         let fr = frame[q].carried(n, pk.spin * dt);
                         frame[q] = fr.into();
-                        prep[q] = Prepared {
-                            geometry: ContactGeometry {
-                                gap,
-                                point: pk.xc,
-                                frame: fr,
-                            },
-                            motion: relative_motion_on_normal(
-                                &fr, pk.a1, pk.a2, &pk.p1, &pk.p2, dt,
-                            ),
-                            a1: pk.a1,
-                            a2: pk.a2,
-                        };
+                        prep[q] = Prepared::new(gap, &pk, fr, dt);
                     }
                     let (params, state, out) = (
                         &params[k0..k0 + m],
@@ -440,15 +450,11 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                         &mut out[k0..k0 + m],
                     );
                     for q in 0..m {
-                        let p = &prep[q];
                         run_law::<L>(
                             base + k0 + q,
                             &params[q],
                             &mut state[q],
-                            &p.geometry,
-                            &p.motion,
-                            p.a1,
-                            p.a2,
+                            &prep[q],
                             dt,
                             track_energy,
                             &mut out[q],
@@ -489,20 +495,11 @@ pub(crate) fn force_pass<L: ContactLaw, S: PieceSource, const ALWAYS: bool>(
                     stored.carried(n, pk.spin * dt)
                 };
                 *stored = fr.into();
-                let g = ContactGeometry {
-                    gap,
-                    point: pk.xc,
-                    frame: fr,
-                };
-                let kin = relative_motion_on_normal(&fr, pk.a1, pk.a2, &pk.p1, &pk.p2, dt);
                 run_law::<L>(
                     idx,
                     params,
                     &mut state[k],
-                    &g,
-                    &kin,
-                    pk.a1,
-                    pk.a2,
+                    &Prepared::new(gap, &pk, fr, dt),
                     dt,
                     track_energy,
                     &mut out[k],
